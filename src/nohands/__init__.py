@@ -1,0 +1,41 @@
+"""nohands: dynamics and optimal control of riding a bicycle without hands.
+
+The public API (loaded on first use, so the command line starts quickly):
+
+``load_parameters``
+    numbers for a bicycle, rider and profile (``nohands.parameters``);
+``ModelSpec``, ``RiderSpec``, ``parse_model``
+    what model to build (``nohands.config``);
+``build_model``
+    the symbolic model, cached on disk (``nohands.model``);
+``stability``
+    eigenvalues against speed, weave and capsize speeds (``nohands.stability``);
+``Simulator``
+    forward simulation (``nohands.simulate``).
+"""
+from importlib import import_module
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("nohands")
+except PackageNotFoundError:  # pragma: no cover
+    __version__ = "unknown"
+
+_API = {
+    "load_parameters": "nohands.parameters",
+    "ModelSpec": "nohands.config",
+    "RiderSpec": "nohands.config",
+    "LateralForceSpec": "nohands.config",
+    "parse_model": "nohands.config",
+    "build_model": "nohands.model",
+    "stability": "nohands.stability",
+    "Simulator": "nohands.simulate",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    if name in _API:
+        return getattr(import_module(_API[name]), name)
+    raise AttributeError(f"module 'nohands' has no attribute {name!r}")

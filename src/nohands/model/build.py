@@ -1,0 +1,161 @@
+"""Assemble a bicycle-rider model from a ModelSpec and form its equations of motion.
+
+The result, a ``Model``, holds named coordinates, speeds, inputs and known trajectories and the
+implicit equations in the form opty takes: kinematical equations, Kane's ``fr + fr*`` for the
+independent speeds (SymPy's ``KanesMethod``, Cramer's rule for the dependent speeds), the
+holonomic constraints at configuration level and the non-holonomic constraints (written in the
+speeds). It does not depend on numbers: ``Model.values(parameters)`` gives them.
+
+Built models are cached on disk by a content hash of the spec, the library versions and this
+package's model source; a corrupted entry is detected and rebuilt.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import version
+from pathlib import Path
+
+import sympy as sm
+from sympy.physics.mechanics import dynamicsymbols
+
+from nohands.config import ModelSpec
+from nohands.data import cache_dir
+
+__all__ = ["Model", "build_model", "model_cache_key"]
+
+CACHE_FORMAT = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A symbolic bicycle-rider model: named symbols and implicit equations of motion."""
+
+    spec: ModelSpec
+    coordinates: dict[str, sm.Function]
+    speeds: dict[str, sm.Function]
+    inputs: dict[str, sm.Function]
+    known: dict[str, sm.Function]
+    constants: tuple[sm.Symbol, ...]
+    dependent_coordinates: tuple[str, ...]
+    dependent_speeds: tuple[str, ...]
+    kinematical: sm.ImmutableMatrix
+    dynamical: sm.ImmutableMatrix
+    holonomic: sm.ImmutableMatrix
+    nonholonomic: sm.ImmutableMatrix
+    build_seconds: float = 0.0
+    from_cache: bool = field(default=False, compare=False)
+
+    @property
+    def states(self) -> tuple[sm.Function, ...]:
+        """State vector: coordinates then speeds."""
+        return (*self.coordinates.values(), *self.speeds.values())
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the states, in state order."""
+        return (*self.coordinates, *self.speeds)
+
+    @property
+    def eom(self) -> sm.ImmutableMatrix:
+        """Implicit equations for collocation: as many as there are states."""
+        return sm.ImmutableMatrix.vstack(self.kinematical, self.dynamical, self.holonomic,
+                                         self.nonholonomic)
+
+    @property
+    def independent_speeds(self) -> tuple[str, ...]:
+        """Names of the independent speeds."""
+        return tuple(n for n in self.speeds if n not in self.dependent_speeds)
+
+    def values(self, parameters) -> dict[sm.Symbol, float]:
+        """Numeric value of every constant for ``parameters`` (a ``Parameters``)."""
+        from nohands.model.values import constant_values
+
+        return constant_values(self, parameters)
+
+
+def model_cache_key(spec: ModelSpec) -> str:
+    """Content hash of everything the symbolic model depends on."""
+    sources = sorted(Path(__file__).parent.glob("*.py"))
+    payload = {
+        "format": CACHE_FORMAT,
+        "spec": asdict(spec),
+        "versions": {name: version(name) for name in ("sympy", "symbrim")},
+        "source": hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest(),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def build_model(spec: ModelSpec | None = None, cache: bool = True) -> Model:
+    """Build (or load from the cache) the model described by ``spec``.
+
+    A fresh build is returned as it is stored (through a pickle round trip, which puts SymPy's
+    expressions in canonical form), so fresh and cached models are identical.
+    """
+    spec = spec if spec is not None else ModelSpec()
+    path = cache_dir("models") / f"{model_cache_key(spec)}.pkl"
+    if cache and path.is_file():
+        model = _load(path)
+        if model is not None:
+            return model
+    data = pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL)
+    if cache:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    return pickle.loads(data)
+
+
+def _load(path: Path) -> Model | None:
+    """The cached model, or None (and the entry removed) if it cannot be read."""
+    try:
+        with path.open("rb") as handle:
+            model = pickle.load(handle)
+        if not isinstance(model, Model):
+            raise TypeError("not a Model")
+    except Exception:  # any unreadable entry is rebuilt
+        path.unlink(missing_ok=True)
+        return None
+    object.__setattr__(model, "from_cache", True)
+    return model
+
+
+def _build(spec: ModelSpec) -> Model:
+    from nohands.model.assembly import assemble
+
+    start = time.perf_counter()
+    system, parts = assemble(spec)
+    system.validate_system()
+    dynamical = system.form_eoms(constraint_solver="CRAMER")
+    t = dynamicsymbols._t
+    qdot_to_u = {q.diff(t): u for q, u in zip(parts.q, parts.u, strict=True)}
+    return Model(
+        spec=spec,
+        coordinates=dict(zip(parts.q_names, parts.q, strict=True)),
+        speeds=dict(zip((f"{n}_rate" for n in parts.q_names), parts.u, strict=True)),
+        inputs=parts.inputs,
+        known=parts.known,
+        constants=tuple(sorted(_constants(system, dynamical, parts.inputs, parts.known),
+                               key=lambda s: s.name)),
+        dependent_coordinates=tuple(parts.q_names[parts.q.index(q)] for q in system.q_dep),
+        dependent_speeds=tuple(f"{parts.q_names[parts.u.index(u)]}_rate"
+                               for u in system.u_dep),
+        kinematical=sm.ImmutableMatrix([u - q.diff(t) for q, u in zip(parts.q, parts.u,
+                                                                         strict=True)]),
+        dynamical=sm.ImmutableMatrix(dynamical),
+        holonomic=sm.ImmutableMatrix(system.holonomic_constraints),
+        nonholonomic=sm.ImmutableMatrix(system.nonholonomic_constraints.xreplace(qdot_to_u)),
+        build_seconds=time.perf_counter() - start,
+    )
+
+
+def _constants(system, dynamical, inputs, known) -> set[sm.Symbol]:
+    exprs = [dynamical, system.holonomic_constraints, system.nonholonomic_constraints]
+    found = set().union(*(sm.ImmutableMatrix(e).free_symbols for e in exprs))
+    return found - {dynamicsymbols._t}

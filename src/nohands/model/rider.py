@@ -1,0 +1,384 @@
+"""The rider's upper body as symbrim components: three segments and the joints between them.
+
+Segments (lower torso, upper torso, head) carry named attachment points located relative to
+their mass centre in their own frame (x forward, y right, z down the spine). At zero joint
+angles every segment frame is the rear frame pitched by the seat's ``alpha``.
+
+Joints:
+
+* seat (rear frame to lower torso): ``PinSeat`` (lean about the axis ``cos(alpha) x -
+  sin(alpha) z`` of the rear frame), ``CombiSeat`` (a lateral slide of a massless slider
+  along the saddle's y axis plus the pin lean, coupled by ``shift_factor * q_shift - q_lean =
+  0``) or ``WeldSeat``;
+* torso joint (lower to upper torso) and neck (upper torso to head): ``Pin*`` about the body's
+  x axis tilted by ``axis_tilt`` about y, or ``Weld*``.
+
+Every pin joint exposes ``lean_joint``, ``lean_axis`` and ``lean_frames`` (child, parent) so
+the load groups in ``nohands.model.loads`` can actuate and damp any of them.
+"""
+from __future__ import annotations
+
+from symbrim.bicycle import WhippleBicycle
+from symbrim.brim import SideLeanSeat
+from symbrim.brim.base_connections import SeatBase
+from symbrim.core import (
+    Attachment,
+    ConnectionBase,
+    ConnectionRequirement,
+    ModelBase,
+    ModelRequirement,
+    NewtonianBodyMixin,
+)
+from symbrim.rider.base_connections import SacrumBase
+from symbrim.rider.pelvis import PelvisBase
+from symbrim.rider.torso import TorsoBase
+from sympy import Matrix, Symbol, cos, sin, symbols
+from sympy.physics.mechanics import (
+    PinJoint,
+    Point,
+    PrismaticJoint,
+    ReferenceFrame,
+    System,
+    Vector,
+    WeldJoint,
+    dynamicsymbols,
+    inertia,
+)
+
+__all__ = ["BicycleRiderLean", "CombiSeat", "Head", "LeanRider", "LowerTorso", "NeckBase",
+           "PinNeck", "PinSeat", "PinTorsoJoint", "TorsoJointBase", "UpperTorso", "WeldNeck",
+           "WeldSeat", "WeldTorsoJoint"]
+
+
+class _SegmentMixin:
+    """A rider segment with an inertia symmetric about its sagittal plane and named points."""
+
+    point_names: tuple[str, ...] = ()
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.body.central_inertia = inertia(
+            self.frame, *symbols(self._add_prefix("ixx iyy izz")),
+            izx=Symbol(self._add_prefix("izx")))
+        self._points = {name: Point(self._add_prefix(name)) for name in self.point_names}
+        for name in self.point_names:
+            for axis in "xz":
+                self.symbols[f"{name}_{axis}"] = Symbol(self._add_prefix(f"{name}_{axis}"))
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        for name, point in self._points.items():
+            point.set_pos(self.body.masscenter, self.symbols[f"{name}_x"] * self.x +
+                          self.symbols[f"{name}_z"] * self.z)
+            point.set_vel(self.frame, 0)
+
+    def point(self, name: str) -> Point:
+        """Attachment point ``name`` of this segment."""
+        return self._points[name]
+
+
+class LowerTorso(_SegmentMixin, PelvisBase):
+    """Lower torso (pelvis to lowest front rib), seated at ``seat`` with hips beside it."""
+
+    point_names = ("seat", "torso_joint")
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.symbols["hip_width"] = Symbol(self._add_prefix("hip_width"))
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        half = self.symbols["hip_width"] / 2 * self.y
+        self.left_hip_point.set_pos(self.point("seat"), -half)
+        self.right_hip_point.set_pos(self.point("seat"), half)
+
+
+class UpperTorso(_SegmentMixin, TorsoBase):
+    """Upper torso with the arms, between the torso joint and the neck."""
+
+    point_names = ("torso_joint", "neck", "shoulder")
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.symbols["shoulder_width"] = Symbol(self._add_prefix("shoulder_width"))
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        half = self.symbols["shoulder_width"] / 2 * self.y
+        self.left_shoulder_point.set_pos(self.point("shoulder"), -half)
+        self.right_shoulder_point.set_pos(self.point("shoulder"), half)
+
+    @property
+    def left_shoulder_frame(self) -> ReferenceFrame:
+        """The left shoulder frame."""
+        return self.frame
+
+    @property
+    def right_shoulder_frame(self) -> ReferenceFrame:
+        """The right shoulder frame."""
+        return self.frame
+
+
+class Head(_SegmentMixin, NewtonianBodyMixin, ModelBase):
+    """Head, pivoting at ``neck``; ``top`` marks the top of the head."""
+
+    point_names = ("neck", "top")
+
+
+class _LeanJointMixin:
+    """Interface of a one-degree-of-freedom pin joint for the joint load groups."""
+
+    @property
+    def lean_joint(self) -> PinJoint:
+        """The pin joint."""
+        return self._lean_joint
+
+    @property
+    def lean_axis(self) -> Vector:
+        """Rotation axis (fixed in both frames)."""
+        return self._lean_axis
+
+    @property
+    def lean_frames(self) -> tuple[ReferenceFrame, ReferenceFrame]:
+        """(child frame, parent frame) between which the joint torque acts."""
+        return self._lean_frames
+
+
+class PinSeat(_LeanJointMixin, SideLeanSeat):
+    """symbrim's side-lean seat about the lower torso's ``seat`` point."""
+
+    def _define_kinematics(self) -> None:
+        self.pelvis_interpoint = self.pelvis.point("seat")
+        super()._define_kinematics()
+        self._lean_joint = self.system.joints[0]
+        self._lean_axis = self.frame_lean_axis
+        self._lean_frames = (self.pelvis.frame, self.rear_frame.saddle.frame)
+
+
+class CombiSeat(_LeanJointMixin, SeatBase):
+    """Lateral slide along the saddle plus lean, coupled holonomically (the CombiJoint)."""
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.q = Matrix(dynamicsymbols(self._add_prefix("q, q_shift")))
+        self.u = Matrix(dynamicsymbols(self._add_prefix("u, u_shift")))
+        self.symbols["alpha"] = Symbol(self._add_prefix("alpha"))
+        self.symbols["shift_factor"] = Symbol(self._add_prefix("shift_factor"))
+        self._slider = Attachment(ReferenceFrame(self._add_prefix("slider_frame")),
+                                  Point(self._add_prefix("slider_point")))
+        self._system = System(self.rear_frame.system.frame, self.rear_frame.system.fixed_point)
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        saddle, slider = self.rear_frame.saddle, self._slider
+        slider_body = slider.to_valid_joint_arg(self._add_prefix("slider"))
+        alpha = self.symbols["alpha"]
+        self._lean_axis = cos(alpha) * slider.frame.x - sin(alpha) * slider.frame.z
+        shift = PrismaticJoint(
+            self._add_prefix("shift_joint"), saddle.to_valid_joint_arg(), slider_body,
+            self.q[1], self.u[1], saddle.point, slider.point, saddle.frame, slider.frame,
+            joint_axis=saddle.frame.y)
+        self._lean_joint = PinJoint(
+            self._add_prefix("lean_joint"), slider_body, self.pelvis.body, self.q[0],
+            self.u[0], slider.point, self.pelvis.point("seat"), self._lean_axis,
+            self.pelvis.x)
+        self._lean_frames = (self.pelvis.frame, slider.frame)
+        self.system.add_joints(shift, self._lean_joint)
+
+    def _define_constraints(self) -> None:
+        super()._define_constraints()
+        self.system.add_holonomic_constraints(
+            self.symbols["shift_factor"] * self.q[1] - self.q[0])
+
+
+class WeldSeat(SeatBase):
+    """Lower torso welded to the saddle, pitched by ``alpha`` like the other seats' frames."""
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.symbols["alpha"] = Symbol(self._add_prefix("alpha"))
+        self._system = System(self.rear_frame.system.frame, self.rear_frame.system.fixed_point)
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        saddle = self.rear_frame.saddle
+        interframe = ReferenceFrame(self._add_prefix("interframe"))
+        interframe.orient_axis(saddle.frame, saddle.frame.y, self.symbols["alpha"])
+        self.system.add_joints(WeldJoint(
+            self._add_prefix("weld_joint"), saddle.to_valid_joint_arg(), self.pelvis.body,
+            saddle.point, self.pelvis.point("seat"), interframe))
+
+
+class _PinBetween(_LeanJointMixin):
+    """Pin joint from ``parent_body`` to ``child_body`` at their ``point_name`` points."""
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.q = Matrix([dynamicsymbols(self._add_prefix("q"))])
+        self.u = Matrix([dynamicsymbols(self._add_prefix("u"))])
+        self.symbols["axis_tilt"] = Symbol(self._add_prefix("axis_tilt"))
+        self._system = System.from_newtonian(self.parent_body.body)
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        parent, child, tilt = self.parent_body, self.child_body, self.symbols["axis_tilt"]
+        self._lean_axis = cos(tilt) * parent.x - sin(tilt) * parent.z
+        self._lean_joint = PinJoint(
+            self._add_prefix("joint"), parent.body, child.body, self.q[0], self.u[0],
+            parent.point(self.point_name), child.point(self.point_name), parent.frame,
+            child.frame, joint_axis=self._lean_axis)
+        self._lean_frames = (child.frame, parent.frame)
+        self.system.add_joints(self._lean_joint)
+
+
+class _WeldBetween:
+    """Weld from ``parent_body`` to ``child_body`` at their ``point_name`` points."""
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self._system = System.from_newtonian(self.parent_body.body)
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        parent, child = self.parent_body, self.child_body
+        self.system.add_joints(WeldJoint(
+            self._add_prefix("joint"), parent.body, child.body, parent.point(self.point_name),
+            child.point(self.point_name), parent.frame, child.frame))
+
+
+class TorsoJointBase(SacrumBase):
+    """Connection between the lower and the upper torso (at the lowest front rib)."""
+
+    point_name = "torso_joint"
+
+    @property
+    def parent_body(self) -> LowerTorso:
+        """Body on the seat side."""
+        return self.pelvis
+
+    @property
+    def child_body(self) -> UpperTorso:
+        """Body on the head side."""
+        return self.torso
+
+
+class PinTorsoJoint(_PinBetween, TorsoJointBase):
+    """Lean of the upper torso relative to the lower torso."""
+
+
+class WeldTorsoJoint(_WeldBetween, TorsoJointBase):
+    """Upper torso welded to the lower torso."""
+
+
+class NeckBase(ConnectionBase):
+    """Connection between the upper torso and the head."""
+
+    required_models: tuple[ModelRequirement, ...] = (
+        ModelRequirement("torso", UpperTorso, "Upper torso of the rider."),
+        ModelRequirement("head", Head, "Head of the rider."),
+    )
+    torso: UpperTorso
+    head: Head
+    point_name = "neck"
+
+    @property
+    def parent_body(self) -> UpperTorso:
+        """Body on the seat side."""
+        return self.torso
+
+    @property
+    def child_body(self) -> Head:
+        """Body on the head side."""
+        return self.head
+
+
+class PinNeck(_PinBetween, NeckBase):
+    """Lean of the head relative to the upper torso at the acromion level."""
+
+
+class WeldNeck(_WeldBetween, NeckBase):
+    """Head welded to the upper torso."""
+
+
+class LeanRider(ModelBase):
+    """Upper body: lower torso, upper torso and head joined by the torso joint and neck."""
+
+    required_models: tuple[ModelRequirement, ...] = (
+        ModelRequirement("lower_torso", LowerTorso, "Lower torso of the rider."),
+        ModelRequirement("upper_torso", UpperTorso, "Upper torso (with arms) of the rider."),
+        ModelRequirement("head", Head, "Head of the rider."),
+    )
+    required_connections: tuple[ConnectionRequirement, ...] = (
+        ConnectionRequirement("torso_joint", TorsoJointBase, "Lower to upper torso."),
+        ConnectionRequirement("neck", NeckBase, "Upper torso to head."),
+    )
+    lower_torso: LowerTorso
+    upper_torso: UpperTorso
+    head: Head
+    torso_joint: TorsoJointBase
+    neck: NeckBase
+
+    def _define_connections(self) -> None:
+        super()._define_connections()
+        self.torso_joint.pelvis = self.lower_torso
+        self.torso_joint.torso = self.upper_torso
+        self.neck.torso = self.upper_torso
+        self.neck.head = self.head
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self._system = System.from_newtonian(self.lower_torso.body)
+        for conn in self.connections:
+            conn.define_objects()
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        for conn in self.connections:
+            conn.define_kinematics()
+
+    def _define_loads(self) -> None:
+        super()._define_loads()
+        for conn in self.connections:
+            conn.define_loads()
+
+    def _define_constraints(self) -> None:
+        super()._define_constraints()
+        for conn in self.connections:
+            conn.define_constraints()
+
+
+class BicycleRiderLean(ModelBase):
+    """A Whipple bicycle with a leaning upper body on its saddle."""
+
+    required_models: tuple[ModelRequirement, ...] = (
+        ModelRequirement("bicycle", WhippleBicycle, "Bicycle model."),
+        ModelRequirement("rider", LeanRider, "Upper body of the rider."),
+    )
+    required_connections: tuple[ConnectionRequirement, ...] = (
+        ConnectionRequirement("seat", SeatBase, "Rear frame to lower torso."),
+    )
+    bicycle: WhippleBicycle
+    rider: LeanRider
+    seat: SeatBase
+
+    def _define_connections(self) -> None:
+        super()._define_connections()
+        self.seat.rear_frame = self.bicycle.rear_frame
+        self.seat.pelvis = self.rider.lower_torso
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self._system = System(self.bicycle.system.frame, self.bicycle.system.fixed_point)
+        self.seat.define_objects()
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        self.seat.define_kinematics()
+
+    def _define_loads(self) -> None:
+        super()._define_loads()
+        self.seat.define_loads()
+
+    def _define_constraints(self) -> None:
+        super()._define_constraints()
+        self.seat.define_constraints()

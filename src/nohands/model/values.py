@@ -1,0 +1,90 @@
+"""Numeric values of a model's constants from ``Parameters``.
+
+The bicycle's Meijaard (benchmark) parameters are converted to Moore's with
+``dtk.bicycle.benchmark_to_moore``; the rider's segments and joint points, given in the
+benchmark frame, are expressed in the rider bodies' frames (the rear frame at its upright
+pitch, rotated by ``frame_pitch`` about y).
+"""
+from __future__ import annotations
+
+import numpy as np
+from dtk.bicycle import benchmark_to_moore
+
+from nohands.errors import InputError
+from nohands.parameters import Parameters, Segment, pitch_dcm
+
+__all__ = ["constant_values", "named_values"]
+
+
+def named_values(parameters: Parameters) -> dict[str, float]:
+    """Values of every constant nohands' models can contain, by symbol name."""
+    bench = parameters.benchmark
+    moore = benchmark_to_moore(bench)
+    values = {
+        "g": parameters.gravity,
+        "rear_frame_body_mass": moore["mc"], "rear_frame_ixx": moore["ic11"],
+        "rear_frame_iyy": moore["ic22"], "rear_frame_izz": moore["ic33"],
+        "rear_frame_izx": moore["ic31"], "rear_frame_d1": moore["d1"],
+        "rear_frame_l1": moore["l1"], "rear_frame_l2": moore["l2"],
+        "front_frame_body_mass": moore["me"], "front_frame_ixx": moore["ie11"],
+        "front_frame_iyy": moore["ie22"], "front_frame_izz": moore["ie33"],
+        "front_frame_izx": moore["ie31"], "front_frame_d2": moore["d2"],
+        "front_frame_d3": moore["d3"], "front_frame_l3": moore["l3"],
+        "front_frame_l4": moore["l4"],
+        "rear_wheel_mass": moore["md"], "rear_wheel_ixx": moore["id11"],
+        "rear_wheel_iyy": moore["id22"], "rear_wheel_r": moore["rr"],
+        "front_wheel_mass": moore["mf"], "front_wheel_ixx": moore["if11"],
+        "front_wheel_iyy": moore["if22"], "front_wheel_r": moore["rf"],
+        "steer_spring_k": parameters.steer_spring_sign * parameters.steer_stiffness,
+        "steer_spring_c": parameters.steer_damping,
+        "steer_spring_q_ref": 0.0,
+    }
+    rider = parameters.rider
+    if rider is None:
+        return values
+    rear = pitch_dcm(bench["lam"])
+    saddle = rear @ (np.array(rider.seat_point) - np.array([0.0, 0.0, -bench["rR"]]))
+    values.update(rear_frame_d4=saddle[0], rear_frame_d5=saddle[2])
+    axes = pitch_dcm(bench["lam"] + rider.frame_pitch)
+    points = {
+        "lower_torso": (rider.lower_torso, {"seat": rider.seat_point,
+                                            "torso_joint": rider.torso_point}),
+        "upper_torso": (rider.upper_torso, {"torso_joint": rider.torso_point,
+                                            "neck": rider.neck_point,
+                                            "shoulder": rider.shoulder_point}),
+        "head": (rider.head, {"neck": rider.neck_point, "top": rider.head_top}),
+    }
+    for body, (segment, body_points) in points.items():
+        values.update(_segment_values(body, segment, axes))
+        for name, point in body_points.items():
+            offset = axes @ (np.array(point) - segment.com_array)
+            values[f"{body}_{name}_x"], values[f"{body}_{name}_z"] = offset[0], offset[2]
+    values.update(lower_torso_hip_width=rider.hip_width,
+                  upper_torso_shoulder_width=rider.shoulder_width,
+                  seat_alpha=rider.frame_pitch, seat_shift_factor=rider.shift_factor,
+                  torso_joint_axis_tilt=rider.torso_axis_tilt,
+                  neck_axis_tilt=rider.neck_axis_tilt, rider_torque_gain=rider.torque_gain)
+    for joint, prefix in (("seat", "seat"), ("torso", "torso_joint"), ("neck", "neck")):
+        values[f"{prefix}_spring_damper_k"] = rider.stiffness[joint]
+        values[f"{prefix}_spring_damper_c"] = rider.damping[joint]
+        values[f"{prefix}_spring_damper_q_ref"] = 0.0
+    return {name: float(value) for name, value in values.items()}
+
+
+def _segment_values(body: str, segment: Segment, axes: np.ndarray) -> dict[str, float]:
+    inertia = axes @ segment.inertia_array @ axes.T
+    return {f"{body}_mass": segment.mass, f"{body}_ixx": inertia[0, 0],
+            f"{body}_iyy": inertia[1, 1], f"{body}_izz": inertia[2, 2],
+            f"{body}_izx": inertia[2, 0]}
+
+
+def constant_values(model, parameters: Parameters) -> dict:
+    """Value of each of ``model``'s constants (symbol to float)."""
+    if (model.spec.rider is None) != (parameters.rider is None):
+        need = "without" if model.spec.rider is None else "with"
+        raise InputError(f"model {model.spec.name!r} needs parameters {need} a rider")
+    values = named_values(parameters)
+    missing = [s.name for s in model.constants if s.name not in values]
+    if missing:
+        raise InputError(f"no values for the model constants {', '.join(missing)}")
+    return {s: values[s.name] for s in model.constants}

@@ -1,0 +1,472 @@
+"""Numbers for a bicycle and rider of the BicycleParameters data set, per profile.
+
+Everything here is expressed in the benchmark frame of Meijaard et al. (2007) in the upright
+reference configuration: origin at the rear contact point, x forward, y to the right, z down.
+
+The rider's upper body is split into three rigid bodies (from yeadon's segments and solids):
+
+* lower torso: segment P (hip joint centres up to the lowest front rib, Ls2);
+* upper torso: segment T and solids s3-s5 of C, plus both arms in their configured posture,
+  moving rigidly with the upper torso ("arms crossed": they follow the trunk);
+* head: solids s6 and s7 of C, pivoting at the acromion level Ls5.
+
+The legs are not modelled: their mass and inertia are lumped into the rear frame.
+
+Profiles:
+
+``default``
+    The physics as the thesis describes it: every segment where yeadon places it on the
+    bicycle (so the all-weld rider equals bicycleparameters' rigid rider), the legs lumped
+    with the parallel-axis theorem about the moved rear-frame mass centre, 10 N m s/rad of
+    damping on every rider joint, joint torques applied once and a restoring steer spring.
+``thesis-2025``
+    The reference code's effective model (see ``docs/profiles.md``): rider bodies aligned
+    with the seat's lean frame, the neck 0.111 m too low, the arms' mass omitted, a head of
+    0.5 x C, legs lumped with the full hip width and no move of the rear-frame mass centre,
+    one damping value shared by all joints (12 for triple pendulums), joint torques applied
+    twice and an anti-restoring steer spring.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import warnings
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from nohands.config import PROFILES, RiderSpec
+from nohands.data import require_data
+from nohands.errors import InputError
+
+__all__ = ["Parameters", "RiderParameters", "Segment", "load_parameters"]
+
+# yeadon's frame (x left, y backward, z up) to the benchmark frame (x forward, y right, z down).
+YEADON_TO_BENCHMARK = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+LOWER_TORSO = ("P",)
+UPPER_TORSO = ("T", "s3", "s4", "s5", "A1", "A2", "B1", "B2")
+HEAD = ("s6", "s7")
+LEGS = ("J1", "J2", "K1", "K2")
+
+SEAT_AXIS_PITCH = -0.2  # rad about the rear-frame y axis, from the rear-frame x axis
+JOINT_AXIS_TILT = 0.01  # rad, torso and neck lean axes relative to the body below
+SHIFT_FACTOR = 6.98  # rad/m, CombiJoint: 40 deg of lean per 10 cm of slide (motion capture)
+JOINT_DAMPING = 10.0  # N m s/rad (thesis App. B)
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A rigid body: mass [kg], mass centre [m] and central inertia [kg m^2], benchmark frame."""
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[tuple[float, float, float], ...]
+
+    @classmethod
+    def from_arrays(cls, mass: float, com: np.ndarray, inertia: np.ndarray) -> Segment:
+        """Segment from numpy arrays."""
+        com = np.asarray(com, dtype=float).reshape(3)
+        inertia = np.asarray(inertia, dtype=float).reshape(3, 3)
+        return cls(float(mass), tuple(com.tolist()), tuple(map(tuple, inertia.tolist())))
+
+    @property
+    def com_array(self) -> np.ndarray:
+        """Mass centre as an array."""
+        return np.array(self.com)
+
+    @property
+    def inertia_array(self) -> np.ndarray:
+        """Central inertia as a 3x3 array."""
+        return np.array(self.inertia)
+
+
+@dataclass(frozen=True)
+class RiderParameters:
+    """Rider upper body: three segments, joint locations and joint properties.
+
+    ``frame_pitch`` orients the rider bodies' frames at zero joint angles: the rear frame
+    rotated by it about its y axis. For a pin or combi seat it is the lean axis' pitch.
+    Joint stiffness ``k`` [N m/rad] and damping ``c`` [N m s/rad] are per joint. The hip and
+    shoulder widths, the shoulder midpoint and the top of the head are for drawing only.
+    """
+
+    lower_torso: Segment
+    upper_torso: Segment
+    head: Segment
+    seat_point: tuple[float, float, float]
+    torso_point: tuple[float, float, float]
+    neck_point: tuple[float, float, float]
+    shoulder_point: tuple[float, float, float]
+    head_top: tuple[float, float, float]
+    hip_width: float
+    shoulder_width: float
+    frame_pitch: float = SEAT_AXIS_PITCH
+    torso_axis_tilt: float = JOINT_AXIS_TILT
+    neck_axis_tilt: float = JOINT_AXIS_TILT
+    shift_factor: float = SHIFT_FACTOR
+    stiffness: dict[str, float] = field(
+        default_factory=lambda: {"seat": 0.0, "torso": 0.0, "neck": 0.0})
+    damping: dict[str, float] = field(
+        default_factory=lambda: {"seat": JOINT_DAMPING, "torso": JOINT_DAMPING,
+                                 "neck": JOINT_DAMPING})
+    torque_gain: float = 1.0
+
+    @property
+    def mass(self) -> float:
+        """Mass of the modelled upper body [kg]."""
+        return self.lower_torso.mass + self.upper_torso.mass + self.head.mass
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """All numbers of one bicycle, rider and profile.
+
+    ``benchmark`` holds the Meijaard et al. (2007) parameters of the bicycle with the legs
+    lumped into the rear frame B; ``bicycle_benchmark`` those of the bicycle alone.
+    ``legs_mass`` is the lumped leg mass. The steer spring-damper has rate
+    ``steer_stiffness`` [N m/rad] and ``steer_damping`` [N m s/rad]; ``steer_spring_sign``
+    multiplies the rate in the equations: +1 restores (torque -k q7 on the front frame), -1
+    is the reference's +k q7.
+    """
+
+    bicycle: str
+    rider_name: str | None
+    profile: str
+    benchmark: dict[str, float]
+    bicycle_benchmark: dict[str, float]
+    rider: RiderParameters | None
+    legs_mass: float = 0.0
+    steer_stiffness: float = 0.0
+    steer_damping: float = 0.0
+    steer_spring_sign: float = 1.0
+    gravity: float = GRAVITY
+
+    def with_steer_spring(self, stiffness: float, damping: float = 0.0) -> Parameters:
+        """A copy with the given steer spring rate and damping."""
+        return replace(self, steer_stiffness=float(stiffness), steer_damping=float(damping))
+
+    def bodies(self) -> dict[str, Segment]:
+        """Every body's mass, mass centre and central inertia (benchmark frame)."""
+        b = self.benchmark
+        bodies = {
+            "rear_frame": _benchmark_segment(b, "B"),
+            "front_frame": _benchmark_segment(b, "H"),
+            "rear_wheel": Segment.from_arrays(b["mR"], [0.0, 0.0, -b["rR"]],
+                                              np.diag([b["IRxx"], b["IRyy"], b["IRxx"]])),
+            "front_wheel": Segment.from_arrays(b["mF"], [b["w"], 0.0, -b["rF"]],
+                                               np.diag([b["IFxx"], b["IFyy"], b["IFxx"]])),
+        }
+        if self.rider is not None:
+            bodies.update(lower_torso=self.rider.lower_torso, upper_torso=self.rider.upper_torso,
+                          head=self.rider.head)
+        return bodies
+
+    def joints(self) -> dict[str, tuple[float, float, float]]:
+        """Joint locations (benchmark frame) of the rider's seat, torso and neck joints."""
+        if self.rider is None:
+            return {}
+        return {"seat": self.rider.seat_point, "torso": self.rider.torso_point,
+                "neck": self.rider.neck_point}
+
+    def rider_mass(self) -> float:
+        """Total mass of the rider represented (upper body plus lumped legs) [kg]."""
+        return 0.0 if self.rider is None else self.rider.mass + self.legs_mass
+
+
+def load_parameters(bicycle: str = "Browser", rider: str | None = "Jason",
+                    profile: str = "default", rider_spec: RiderSpec | None = None,
+                    data_dir: Path | None = None) -> Parameters:
+    """Parameters of ``bicycle`` with ``rider`` (None: no rider) under ``profile``.
+
+    ``rider_spec`` matters only for ``thesis-2025``, whose effective posture and damping
+    depend on the joint layout. Results are cached per argument set.
+    """
+    if profile not in PROFILES:
+        raise InputError(f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
+    spec = rider_spec if rider_spec is not None else RiderSpec()
+    path = Path(data_dir) if data_dir is not None else require_data()
+    return _load(bicycle, rider, profile, spec if profile == "thesis-2025" else RiderSpec(),
+                 path)
+
+
+@lru_cache(maxsize=32)
+def _load(bicycle: str, rider: str | None, profile: str, spec: RiderSpec,
+          path: Path) -> Parameters:
+    bike = _bicycle(bicycle, path)
+    from bicycleparameters.io import remove_uncertainties
+
+    bicycle_bench = {k: float(v) for k, v in
+                     remove_uncertainties(bike.parameters["Benchmark"]).items()}
+    if rider is None:
+        return Parameters(bicycle, None, profile, dict(bicycle_bench), bicycle_bench, None,
+                          steer_spring_sign=_steer_spring_sign(profile))
+    human = _add_rider(bike, bicycle, rider, path)
+    measured = remove_uncertainties(bike.parameters["Measured"])
+    frame = _Frame(bicycle_bench, measured)
+    if profile == "default":
+        rider_par, bench, legs = _default_rider(human, frame, bicycle_bench)
+    else:
+        rider_par, bench, legs = _reference_rider(human, frame, bicycle_bench, bicycle, spec)
+    return Parameters(bicycle, rider, profile, bench, bicycle_bench, rider_par, legs,
+                      steer_spring_sign=_steer_spring_sign(profile))
+
+
+def _steer_spring_sign(profile: str) -> float:
+    return 1.0 if profile == "default" else -1.0
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Silence bicycleparameters' and yeadon's prints and uncertainty warnings."""
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
+
+
+def _bicycle(name: str, path: Path):
+    import bicycleparameters as bp
+
+    available = sorted(p.name for p in (path / "bicycles").iterdir() if p.is_dir())
+    if name not in available:
+        raise InputError(f"unknown bicycle {name!r}; the data set has {', '.join(available)}")
+    with _quiet():
+        try:
+            return bp.Bicycle(name, pathToData=str(path))
+        except Exception as exc:  # bicycleparameters raises bare exceptions on bad data
+            raise InputError(f"bicycle {name!r} could not be loaded: {exc}") from None
+
+
+def _add_rider(bike, bicycle: str, rider: str, path: Path):
+    riders = sorted(p.name for p in (path / "riders").iterdir() if p.is_dir())
+    if rider not in riders:
+        raise InputError(f"unknown rider {rider!r}; the data set has {', '.join(riders)}")
+    raw = path / "riders" / rider / "RawData"
+    if not (raw / f"{rider}YeadonMeas.txt").is_file():
+        raise InputError(f"rider {rider!r} has no yeadon measurements in {raw}")
+    if not (raw / f"{rider}{bicycle}YeadonCFG.txt").is_file():
+        configured = sorted(p.name.removeprefix(rider).removesuffix("YeadonCFG.txt")
+                            for p in raw.glob(f"{rider}*YeadonCFG.txt"))
+        raise InputError(f"rider {rider!r} has no posture on bicycle {bicycle!r} "
+                         f"({rider}{bicycle}YeadonCFG.txt); configured for: "
+                         f"{', '.join(configured) or 'none'}")
+    if "Measured" not in bike.parameters:
+        raise InputError(f"bicycle {bicycle!r} has no raw measurements to seat a rider on")
+    with _quiet():
+        bike.add_rider(rider, reCalc=True)
+    return bike.human
+
+
+class _Frame:
+    """Placement of yeadon's human on the bicycle, and the rear frame's pitch."""
+
+    def __init__(self, bench: dict[str, float], measured: dict[str, float]) -> None:
+        from bicycleparameters.rider import yeadon_vec_to_bicycle_vec
+
+        self.bench, self.measured = bench, measured
+        self._to_bicycle = yeadon_vec_to_bicycle_vec
+
+    def point(self, yeadon_vector) -> np.ndarray:
+        """A point given in yeadon's frame, in the benchmark frame."""
+        vec = np.asarray(yeadon_vector, dtype=float).reshape(3, 1)
+        return np.asarray(self._to_bicycle(vec, self.measured, self.bench)).reshape(3)
+
+    def segment(self, human, names: tuple[str, ...]) -> Segment:
+        """Combined yeadon segments and solids as a benchmark-frame Segment.
+
+        Inertias are rotated from each segment's own frame into yeadon's global frame here
+        (``R I R^T``, ``R`` the segment's ``rot_mat``): yeadon 2.0.1 applies the transposed
+        rotation (``rotate_inertia`` is documented as global-to-local but called on the local
+        tensor), which flips the sign of the products of inertia of every tilted segment.
+        """
+        parts = []
+        for name in names:
+            owner, piece = _yeadon_piece(human, name)
+            rot = np.asarray(owner.rot_mat)
+            parts.append(self._in_benchmark(piece.mass, piece.center_of_mass,
+                                            rot @ piece.rel_inertia @ rot.T))
+        return combine(*parts)
+
+    def _in_benchmark(self, mass: float, com, yeadon_inertia) -> Segment:
+        inertia = YEADON_TO_BENCHMARK @ np.asarray(yeadon_inertia) @ YEADON_TO_BENCHMARK.T
+        return Segment.from_arrays(mass, self.point(com), inertia)
+
+    def rider_dcm(self, frame_pitch: float) -> np.ndarray:
+        """Rows: axes of the rear frame pitched by ``frame_pitch``, in benchmark axes."""
+        return pitch_dcm(self.bench["lam"] + frame_pitch)
+
+    def bottom_bracket(self) -> np.ndarray:
+        """Bottom bracket centre (benchmark frame)."""
+        r_r, hbb, lcs = self.bench["rR"], self.measured["hbb"], self.measured["lcs"]
+        return np.array([np.sqrt(lcs**2 - (r_r - hbb) ** 2), 0.0, -hbb])
+
+
+def _yeadon_piece(human, name: str):
+    """(owning segment, segment or solid) of a yeadon label such as ``"P"`` or ``"s3"``."""
+    for segment in human.segments:
+        if segment.label.split(":")[0] == name:
+            return segment, segment
+        for solid in segment.solids:
+            if solid.label.split(":")[0] == name:
+                return segment, solid
+    raise KeyError(name)
+
+
+def pitch_dcm(angle: float) -> np.ndarray:
+    """Rows: axes of a frame rotated by ``angle`` about y, in the original frame's axes."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
+def parallel_axis(mass: float, offset: np.ndarray) -> np.ndarray:
+    """Inertia of a point mass at ``offset`` about the origin."""
+    offset = np.asarray(offset, dtype=float)
+    return mass * (offset @ offset * np.eye(3) - np.outer(offset, offset))
+
+
+def _benchmark_segment(bench: dict[str, float], body: str) -> Segment:
+    inertia = np.array([[bench[f"I{body}xx"], 0.0, bench[f"I{body}xz"]],
+                        [0.0, bench[f"I{body}yy"], 0.0],
+                        [bench[f"I{body}xz"], 0.0, bench[f"I{body}zz"]]])
+    return Segment.from_arrays(bench[f"m{body}"], [bench[f"x{body}"], 0.0, bench[f"z{body}"]],
+                               inertia)
+
+
+def _with_rear_frame(bench: dict[str, float], segment: Segment) -> dict[str, float]:
+    out = dict(bench)
+    out.update(mB=segment.mass, xB=segment.com[0], zB=segment.com[2],
+               IBxx=segment.inertia[0][0], IByy=segment.inertia[1][1],
+               IBzz=segment.inertia[2][2], IBxz=segment.inertia[0][2])
+    out.pop("yB", None)
+    return out
+
+
+def combine(*segments: Segment) -> Segment:
+    """One rigid body made of several (parallel-axis theorem about the joint mass centre)."""
+    mass = sum(s.mass for s in segments)
+    com = sum(s.mass * s.com_array for s in segments) / mass
+    inertia = sum(s.inertia_array + parallel_axis(s.mass, s.com_array - com) for s in segments)
+    return Segment.from_arrays(mass, com, inertia)
+
+
+def _widths(human) -> dict[str, float]:
+    return {"hip_width": float(np.linalg.norm(human.J1.pos - human.K1.pos)),
+            "shoulder_width": float(np.linalg.norm(human.A1.pos - human.B1.pos))}
+
+
+def _default_rider(human, frame: _Frame, bicycle_bench: dict[str, float]):
+    legs = frame.segment(human, LEGS)
+    rear = combine(_benchmark_segment(bicycle_bench, "B"), legs)
+    rider = RiderParameters(
+        lower_torso=frame.segment(human, LOWER_TORSO),
+        upper_torso=frame.segment(human, UPPER_TORSO),
+        head=frame.segment(human, HEAD),
+        seat_point=tuple(frame.point([0.0, 0.0, 0.0])),
+        torso_point=tuple(frame.point(human.T.pos)),
+        neck_point=tuple(frame.point(human.C.solids[2].pos)),
+        shoulder_point=tuple(frame.point((human.A1.pos + human.B1.pos) / 2)),
+        head_top=tuple(frame.point(human.C.solids[4].end_pos)),
+        **_widths(human),
+    )
+    return rider, _with_rear_frame(bicycle_bench, rear), legs.mass
+
+
+def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float], bicycle: str,
+                     spec: RiderSpec):
+    """The reference code's effective rider (SPEC section 6, items 2-5)."""
+    from yeadon.inertia import rotate_inertia
+
+    meas = human.meas
+    if spec.seat == "weld":  # the reference welds the pelvis at -(lambda + somersault) - offset
+        offset = 0.125 if bicycle == "Browser" else 0.1
+        pitch = -(frame.bench["lam"] + human.CFG["somersault"]) - offset
+    else:
+        pitch = SEAT_AXIS_PITCH
+    dcm = frame.rider_dcm(pitch)
+    down = dcm[2]  # the rider frame's z axis (down the spine) in benchmark axes
+
+    def body(mass: float, com: np.ndarray, yeadon_inertia: np.ndarray) -> Segment:
+        inertia_body = YEADON_TO_BENCHMARK @ yeadon_inertia @ YEADON_TO_BENCHMARK.T
+        return Segment.from_arrays(mass, com, dcm.T @ inertia_body @ dcm)
+
+    seat = frame.point([0.0, 0.0, 0.0])
+    com_height = float(human.P.rel_center_of_mass[2, 0])
+    torso_point = seat - np.linalg.norm(human.T.pos) * down
+    lower = body(human.P.mass, seat - com_height * down, human.P.rel_inertia)
+    shoulders = (human.A1.pos + human.B1.pos) / 2
+    upper_com = torso_point - np.linalg.norm(shoulders - human.T.pos) * down
+    shoulder_height = np.linalg.norm(shoulders - human.combine_inertia(("T", "C"))[1])
+    neck_point = upper_com + (shoulder_height + abs(meas["Ls5L"] - meas["Ls4L"])) * down
+    upper = body(human.T.mass + human.C.mass, upper_com, rotate_inertia(
+        human.T.rot_mat, human.combine_inertia(("T", "s4", "s5", "A1", "A2", "B1", "B2"))[2]))
+    head_com = neck_point - meas["Ls6L"] * down
+    head = body(0.5 * human.C.mass, head_com,
+                rotate_inertia(human.T.rot_mat, human.combine_inertia(("s6", "s7"))[2]))
+    damping = 12.0 if spec.neck == "pin" else JOINT_DAMPING
+    rider = RiderParameters(
+        lower_torso=lower, upper_torso=upper, head=head, seat_point=tuple(seat),
+        torso_point=tuple(torso_point), neck_point=tuple(neck_point),
+        shoulder_point=tuple(upper_com - shoulder_height * down),
+        head_top=tuple(head_com - (meas["Ls8L"] - meas["Ls6L"]) * down), **_widths(human),
+        frame_pitch=pitch,
+        damping={"seat": damping, "torso": damping, "neck": damping}, torque_gain=2.0)
+    extra_mass, extra_inertia = _reference_legs(human, frame, bicycle_bench)
+    rear = _benchmark_segment(bicycle_bench, "B")
+    rear = Segment.from_arrays(rear.mass + extra_mass, rear.com_array,
+                               rear.inertia_array + extra_inertia)
+    return rider, _with_rear_frame(bicycle_bench, rear), extra_mass
+
+
+def _reference_legs(human, frame: _Frame, bicycle_bench: dict[str, float]):
+    """Leg mass and inertia the reference adds to the rear frame (mass centre left in place).
+
+    Each leg is a thigh, shank and foot chain from the hip centre to the bottom bracket in the
+    sagittal plane; its inertia about the rear-frame mass centre is doubled, and the lateral
+    offset is taken as the full hip width.
+    """
+    from scipy.optimize import fsolve
+    from yeadon.inertia import rotate_inertia
+
+    meas = human.meas
+    thigh_m, thigh_i = human.J1.mass, human.J1.rel_inertia
+    shank_m, shank_c, shank_i = human.combine_inertia(("j3", "j4", "j5"))
+    foot_m, foot_c, foot_i = human.combine_inertia(("j6", "j7", "j8"))
+    shank_i = rotate_inertia(human.J2.rot_mat, shank_i)
+    foot_i = rotate_inertia(human.J2.rot_mat, foot_i)
+    l_thigh = meas["Lj3L"]
+    l_shank = meas["Lj5L"] - meas["Lj3L"] + meas["Lj6L"]
+    l_foot = meas["Lj9L"] - meas["Lj6L"]
+    l_thigh_com = -float(human.J1.rel_center_of_mass[2, 0])
+    l_shank_com = float(np.linalg.norm(shank_c - human.J2.pos))
+    l_foot_com = float(np.linalg.norm(foot_c - human.J2.solids[2].pos))
+    rear = frame.rider_dcm(0.0)  # Moore rear frame at upright (pitch lambda)
+    hip = frame.point([0.0, 0.0, 0.0])
+    target = frame.bottom_bracket()
+
+    def chain(angles):
+        thigh = pitch_dcm(angles[0]) @ rear  # rows: thigh axes
+        shank = pitch_dcm(-angles[1]) @ thigh  # knee flexes about -y
+        knee = hip + l_thigh * thigh[2]
+        ankle = knee + l_shank * shank[2]
+        bodies = [(thigh_m, hip + l_thigh_com * thigh[2], thigh, thigh_i),
+                  (shank_m, knee + l_shank_com * shank[2], shank, shank_i),
+                  (foot_m, ankle + l_foot_com * shank[0], shank, foot_i)]
+        return bodies, ankle + l_foot * shank[0]
+
+    def miss(angles):
+        return (chain(angles)[1] - target)[[0, 2]]
+
+    angles = fsolve(miss, (0.6, 1.5))
+    bodies, _ = chain(angles)
+    rear_com = np.array([bicycle_bench["xB"], 0.0, bicycle_bench["zB"]])
+    hip_width = float(np.linalg.norm(human.J1.pos - human.K1.pos))
+    lateral = np.array([0.0, hip_width, 0.0])
+    mass, inertia = 0.0, np.zeros((3, 3))
+    for m, com, axes, yeadon_i in bodies:
+        central = axes.T @ (YEADON_TO_BENCHMARK @ yeadon_i @ YEADON_TO_BENCHMARK.T) @ axes
+        inertia += 2 * (central + parallel_axis(m, com - rear_com) + parallel_axis(m, lateral))
+        mass += 2 * m
+    return mass, inertia

@@ -1,0 +1,133 @@
+"""Forward simulation of a model with given inputs (initial guesses, verification of solutions).
+
+The state integrated is every coordinate and speed. At each instant the dependent speeds are
+set from the velocity constraints and all speed derivatives come from one linear solve of
+Kane's equations stacked with the time derivative of the velocity constraints (both are
+linear in the speed derivatives; their coefficients are found by evaluating the lambdified
+equations at unit accelerations, in one vectorised call).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sm
+from scipy.integrate import solve_ivp
+from sympy.physics.mechanics import dynamicsymbols
+
+from nohands.errors import ComputationError
+
+__all__ = ["Simulation", "Simulator"]
+
+Signal = Callable[[float], float]
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A simulated trajectory: times (n,), states (n, n_states), in ``state_names`` order."""
+
+    times: np.ndarray
+    states: np.ndarray
+    state_names: tuple[str, ...]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.states[:, self.state_names.index(name)]
+
+
+class Simulator:
+    """Integrates a model's equations for given constant values and input signals."""
+
+    def __init__(self, model, values: dict) -> None:
+        t = dynamicsymbols._t
+        self.model = model
+        q, u = list(model.coordinates.values()), list(model.speeds.values())
+        self._n = n = len(q)
+        qs, us, uds = (sm.symbols(f"{p}:{n}") for p in ("q", "u", "ud"))
+        extra = [*model.inputs.values(), *model.known.values()]
+        rs = sm.symbols(f"r:{len(extra)}")
+        rename = {**dict(zip(q, qs, strict=True)), **dict(zip(u, us, strict=True)),
+                  **{ui.diff(t): udi for ui, udi in zip(u, uds, strict=True)},
+                  **{qi.diff(t): ui for qi, ui in zip(q, us, strict=True)},
+                  **dict(zip(extra, rs, strict=True))}
+        numeric = {s: sm.Float(v) for s, v in values.items()}
+        qdot_to_u = {qi.diff(t): ui for qi, ui in zip(q, u, strict=True)}
+        velocity = sm.Matrix.vstack(model.nonholonomic,
+                                    model.holonomic.diff(t).xreplace(qdot_to_u))
+        acceleration = velocity.diff(t).xreplace(qdot_to_u)
+
+        def prepare(matrix):
+            return list(sm.ImmutableMatrix(matrix).xreplace(numeric).xreplace(rename))
+
+        args = (qs, us, uds, rs)
+        self._dyn = sm.lambdify(args, prepare(model.dynamical), cse=True)
+        self._vel = sm.lambdify(args, prepare(velocity), cse=True)
+        self._acc = sm.lambdify(args, prepare(acceleration), cse=True)
+        speeds = list(model.speeds)
+        self._dep = [speeds.index(s) for s in model.dependent_speeds]
+        self._ind = [i for i in range(n) if i not in self._dep]
+        self._extra_names = [*model.inputs, *model.known]
+
+    def _linear(self, func, q, u, r, unknown: int) -> tuple[np.ndarray, np.ndarray]:
+        """``func`` is linear in argument ``unknown`` (1: speeds, 2: accelerations): (A, b)."""
+        k = self._n + 1
+        basis = np.vstack([np.zeros(self._n), np.eye(self._n)]).T  # columns: 0, e_1..e_n
+        args = [np.repeat(q[:, None], k, 1), np.repeat(u[:, None], k, 1),
+                np.zeros((self._n, k)), np.repeat(r[:, None], k, 1)]
+        args[unknown] = basis
+        values = np.array([np.broadcast_to(v, (k,)) for v in func(*args)], dtype=float)
+        return values[:, 1:] - values[:, :1], values[:, 0]
+
+    def consistent_speeds(self, q: np.ndarray, u: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """``u`` with its dependent speeds solved from the velocity constraints."""
+        a, _ = self._linear(self._vel, q, u, r, 1)
+        u = u.copy()
+        u[self._dep] = -np.linalg.solve(a[:, self._dep], a[:, self._ind] @ u[self._ind])
+        return u
+
+    def accelerations(self, q: np.ndarray, u: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """All speed derivatives at state (q, u) with inputs and known signals ``r``."""
+        a_dyn, b_dyn = self._linear(self._dyn, q, u, r, 2)
+        a_acc, b_acc = self._linear(self._acc, q, u, r, 2)
+        return np.linalg.solve(np.vstack([a_dyn, a_acc]), -np.concatenate([b_dyn, b_acc]))
+
+    def _signals(self, signals: dict[str, Signal]) -> Callable[[float], np.ndarray]:
+        unknown = set(signals) - set(self._extra_names)
+        if unknown:
+            raise ComputationError(f"no model input or known trajectory named "
+                                   f"{', '.join(sorted(unknown))}")
+        funcs = [signals.get(name, lambda t: 0.0) for name in self._extra_names]
+        return lambda t: np.array([f(t) for f in funcs], dtype=float)
+
+    def simulate(self, initial: dict[str, float], duration: float, num: int = 101,
+                 signals: dict[str, Signal] | None = None, method: str = "LSODA",
+                 rtol: float = 1e-8, atol: float = 1e-10) -> Simulation:
+        """Integrate from ``initial`` (named states, others zero) for ``duration`` seconds.
+
+        The dependent speeds of ``initial`` are replaced by consistent ones; the dependent
+        coordinates must be given consistently by the caller (e.g. the upright pitch).
+        """
+        names = self.model.state_names
+        unknown = set(initial) - set(names)
+        if unknown:
+            raise ComputationError(f"unknown states {', '.join(sorted(unknown))}")
+        signal = self._signals(signals or {})
+        x0 = np.array([initial.get(name, 0.0) for name in names], dtype=float)
+        n = self._n
+        x0[n:] = self.consistent_speeds(x0[:n], x0[n:], signal(0.0))
+
+        def rhs(t, x):
+            r = signal(t)
+            q, u = x[:n], self.consistent_speeds(x[:n], x[n:], r)
+            return np.concatenate([u, self.accelerations(q, u, r)])
+
+        times = np.linspace(0.0, duration, num)
+        sol = solve_ivp(rhs, (0.0, duration), x0, method=method, t_eval=times, rtol=rtol,
+                        atol=atol)
+        if not sol.success:
+            raise ComputationError(f"simulation failed: {sol.message}")
+        states = sol.y.T.copy()
+        for k in range(len(times)):
+            states[k, n:] = self.consistent_speeds(states[k, :n], states[k, n:],
+                                                   signal(times[k]))
+        return Simulation(times, states, names)

@@ -1,0 +1,172 @@
+"""Every rider layout builds; the CombiJoint, steer spring and cache behave as specified."""
+from __future__ import annotations
+
+import contextlib
+import io
+import time
+
+import numpy as np
+import pytest
+
+from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
+from nohands.errors import InputError
+from nohands.model import build_model
+from nohands.parameters import load_parameters
+from nohands.simulate import Simulator
+from nohands.stability import Linearization
+
+BICYCLE_STATES = ("x", "y", "yaw", "roll", "pitch", "rear_wheel", "steer", "front_wheel")
+EXPECTED = {  # rider coordinates and inputs of each named model
+    "single-pin": (("seat_lean",), ("seat_torque",)),
+    "single-combi": (("seat_lean", "seat_shift"), ("seat_torque",)),
+    "single-torso": (("torso_lean",), ("torso_torque",)),
+    "double-pin": (("seat_lean", "torso_lean"), ("seat_torque", "torso_torque")),
+    "double-combi": (("seat_lean", "seat_shift", "torso_lean"),
+                     ("seat_torque", "torso_torque")),
+    "triple-pin": (("seat_lean", "torso_lean", "neck_lean"),
+                   ("seat_torque", "torso_torque", "neck_torque")),
+    "triple-combi": (("seat_lean", "seat_shift", "torso_lean", "neck_lean"),
+                     ("seat_torque", "torso_torque", "neck_torque")),
+    "rigid": ((), ()),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MODEL_NAMES))
+def test_named_model_states_and_inputs(models, name):
+    model = models(name)
+    rider_q, inputs = EXPECTED[name]
+    assert tuple(model.coordinates) == (*BICYCLE_STATES, *rider_q)
+    assert tuple(model.speeds) == tuple(f"{q}_rate" for q in (*BICYCLE_STATES, *rider_q))
+    assert tuple(model.inputs) == inputs
+    combi = "seat_shift" in rider_q
+    assert model.dependent_coordinates == (("pitch", "seat_shift") if combi else ("pitch",))
+    assert model.eom.shape == (2 * len(model.coordinates), 1)
+    assert model.holonomic.shape[0] == (2 if combi else 1)
+
+
+def test_explicit_model_names():
+    assert parse_model("seat=combi,torso=pin,neck=weld") == parse_model("double-combi")
+    assert parse_model("seat=pin") == RiderSpec("pin", "weld", "weld")
+    assert parse_model("neck=pin").name == "seat=weld,torso=weld,neck=pin"
+    assert parse_model("Triple-Combi").name == "triple-combi"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("torso=combi", "not possible at the torso"),
+    ("neck=combi", "not possible at the neck"),
+    ("seat=spherical", "not possible at the seat"),
+    ("hip=pin", "unknown joint 'hip'"),
+    ("seat=pin,seat=weld", "given twice"),
+    ("quadruple-pin", "unknown model"),
+])
+def test_impossible_layouts(text, message):
+    with pytest.raises(InputError, match=message):
+        parse_model(text)
+
+
+def test_explicit_layout_builds(data_path):
+    model = build_model(ModelSpec(rider=parse_model("neck=pin")))
+    assert tuple(model.inputs) == ("neck_torque",)
+
+
+def _upright(model, parameters, speed):
+    lin = Linearization(model, model.values(parameters), parameters.benchmark["lam"])
+    q, u = lin.operating_point(speed)
+    state = dict(zip(model.coordinates, q, strict=True))
+    state.update(zip(model.speeds, u, strict=True))
+    return state
+
+
+def test_combi_coupling_along_a_motion(models, data_path):
+    model = models("single-combi")
+    parameters = load_parameters("Browser", "Jason")
+    values = model.values(parameters)
+    start = _upright(model, parameters, 5.0)
+    start["roll"] = 0.02
+    motion = Simulator(model, values).simulate(start, 1.0, 51)
+    factor = next(v for s, v in values.items() if s.name == "seat_shift_factor")
+    assert factor == 6.98
+    assert np.ptp(motion["seat_lean"]) > 0.01  # the rider does move
+    np.testing.assert_allclose(factor * motion["seat_shift"], motion["seat_lean"], atol=1e-9)
+
+
+@pytest.mark.parametrize("profile, sign", [("default", -1.0), ("thesis-2025", 1.0)])
+def test_steer_spring_direction(models, data_path, profile, sign):
+    """Bicycle at rest without gravity, steered by 0.05 rad: a k = 10 N m/rad spring
+    accelerates the steer back (default) or further (the reference's sign)."""
+    model = models("bicycle")
+    parameters = load_parameters("Browser", None, profile).with_steer_spring(10.0)
+    values = {s: (0.0 if s.name == "g" else v) for s, v in model.values(parameters).items()}
+    state = _upright(model, parameters, 0.0)
+    state["steer"] = 0.05
+    sim = Simulator(model, values)
+    q = np.array([state[n] for n in model.coordinates])
+    u = np.zeros(len(q))
+    accel = sim.accelerations(q, sim.consistent_speeds(q, u, np.zeros(0)), np.zeros(0))
+    steer_accel = accel[list(model.speeds).index("steer_rate")]
+    assert np.sign(steer_accel) == sign and abs(steer_accel) > 1e-3
+
+
+def test_rigid_rider_is_a_rigid_body(models, data_path):
+    """The all-weld rider has the eigenvalues of the bicycle with its segments combined into
+    the rear frame (so the joints, points and frames place every segment correctly)."""
+    from nohands.parameters import Parameters, combine
+
+    par = load_parameters("Browser", "Jason")
+    bodies = par.bodies()
+    whole = combine(bodies["rear_frame"], bodies["lower_torso"], bodies["upper_torso"],
+                    bodies["head"])
+    bench = dict(par.benchmark, mB=whole.mass, xB=whole.com[0], zB=whole.com[2],
+                 IBxx=whole.inertia[0][0], IByy=whole.inertia[1][1],
+                 IBzz=whole.inertia[2][2], IBxz=whole.inertia[0][2])
+    lumped = Parameters("Browser", None, "default", bench, par.bicycle_benchmark, None)
+    rigid, bicycle = models("rigid"), models("bicycle")
+    lin_rigid = Linearization(rigid, rigid.values(par), par.benchmark["lam"])
+    lin_bike = Linearization(bicycle, bicycle.values(lumped), par.benchmark["lam"])
+    for speed in (0.5, 3.0, 6.0, 9.0):
+        np.testing.assert_allclose(np.sort_complex(lin_rigid.eigenvalues(speed)),
+                                   np.sort_complex(lin_bike.eigenvalues(speed)), atol=1e-9)
+
+
+def test_whipple_against_bicycleparameters(models, data_path):
+    """Our Whipple model with bicycleparameters' Browser + rigid Jason numbers reproduces its
+    own (independent, benchmark-form) eigenvalues."""
+    import bicycleparameters as bp
+
+    from nohands.parameters import Parameters
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        bike = bp.Bicycle("Browser", pathToData=str(data_path))
+        bike.add_rider("Jason", reCalc=True)
+    bench = {k: float(getattr(v, "nominal_value", v))
+             for k, v in bike.parameters["Benchmark"].items()}
+    par = Parameters("Browser", None, "default", bench, bench, None)
+    model = models("bicycle")
+    lin = Linearization(model, model.values(par), bench["lam"])
+    speeds = np.array([1.0, 3.0, 5.0, 7.0, 9.0])
+    theirs = bike.eig(speeds)[0]
+    for speed, ref in zip(speeds, theirs, strict=True):
+        np.testing.assert_allclose(np.sort_complex(lin.eigenvalues(speed)),
+                                   np.sort_complex(ref), atol=1e-8)
+
+
+def test_model_cache(tmp_path, monkeypatch, data_path):
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("NOHANDS_DATA_DIR", str(data_path))
+    spec = ModelSpec(rider=None)
+    first = build_model(spec)
+    assert not first.from_cache
+    start = time.perf_counter()
+    second = build_model(spec)
+    assert second.from_cache and time.perf_counter() - start < 2.0
+    assert second.eom == first.eom and second.state_names == first.state_names
+    (entry,) = (tmp_path / "models").glob("*.pkl")
+    entry.write_bytes(b"not a pickle")
+    rebuilt = build_model(spec)
+    assert not rebuilt.from_cache and rebuilt.eom == first.eom
+    assert build_model(spec).from_cache
+
+
+def test_values_need_matching_parameters(models, data_path):
+    with pytest.raises(InputError, match="needs parameters with a rider"):
+        models("rigid").values(load_parameters("Browser", None))

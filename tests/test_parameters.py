@@ -1,0 +1,176 @@
+"""Parameters of the Browser and Jason against the thesis (App. B) and the mass budgets."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nohands.config import parse_model
+from nohands.errors import InputError
+from nohands.parameters import load_parameters, pitch_dcm
+
+# Thesis App. B, bicycle-only benchmark parameters of the Batavus Browser (rounded there).
+BROWSER = {"w": 1.121, "c": 0.0686, "lam": 0.39968, "rR": 0.34096, "rF": 0.34353, "mB": 9.86,
+           "mF": 2.02, "mR": 3.11, "mH": 3.22, "xB": 0.2760, "zB": -0.5378, "xH": 0.8669,
+           "zH": -0.7482}
+
+
+@pytest.fixture(scope="module")
+def default(data_path):
+    return load_parameters("Browser", "Jason", "default")
+
+
+def test_browser_benchmark_parameters(default):
+    for name, value in BROWSER.items():
+        assert default.bicycle_benchmark[name] == pytest.approx(value, abs=6e-5), name
+
+
+def test_default_mass_budget(default):
+    rider = default.rider
+    assert default.rider_mass() == pytest.approx(83.5, abs=1e-9)
+    assert rider.lower_torso.mass == pytest.approx(17.66, abs=0.005)  # yeadon P
+    assert rider.head.mass == pytest.approx(1.647 + 2.209, abs=0.002)  # solids s6 + s7
+    assert rider.upper_torso.mass == pytest.approx(22.65 + 8.52 - rider.head.mass, abs=0.01)
+    assert default.legs_mass == pytest.approx(34.67, abs=0.005)
+    assert default.benchmark["mB"] == pytest.approx(9.86 + 34.67, abs=0.005)
+
+
+def _jason_on_browser():
+    import bicycleparameters as bp
+
+    from nohands.data import require_data
+    from nohands.parameters import _quiet
+
+    with _quiet():
+        bike = bp.Bicycle("Browser", pathToData=str(require_data()))
+        bike.add_rider("Jason", reCalc=True)
+    return bike
+
+
+def test_default_rider_partitions_the_yeadon_rider(default):
+    """Upper body plus the legs lumped into B is bicycleparameters' rigid rider on the Browser
+    (same mass and mass centre), and its three segments plus the legs sum exactly to the whole
+    yeadon body. The inertia differs from bicycleparameters' by yeadon's rotation convention
+    (test_yeadon_inertia_rotation)."""
+    from nohands.parameters import (
+        HEAD,
+        LEGS,
+        LOWER_TORSO,
+        UPPER_TORSO,
+        YEADON_TO_BENCHMARK,
+        Segment,
+        _yeadon_piece,
+        combine,
+    )
+
+    bike = _jason_on_browser()
+    human = bike.human
+    ref = {k: float(getattr(v, "nominal_value", v)) for k, v in
+           bike.parameters["Benchmark"].items()}
+    bodies = default.bodies()
+    ours = combine(bodies["rear_frame"], bodies["lower_torso"], bodies["upper_torso"],
+                   bodies["head"])
+    assert ours.mass == pytest.approx(ref["mB"], rel=1e-12)
+    assert ours.com[0] == pytest.approx(ref["xB"], abs=1e-12)
+    assert ours.com[2] == pytest.approx(ref["zB"], abs=1e-12)
+
+    def combined(names, transposed: bool = False) -> Segment:
+        parts = []
+        for name in names:
+            owner, piece = _yeadon_piece(human, name)
+            rot, local = np.asarray(owner.rot_mat), np.asarray(piece.rel_inertia)
+            inertia = rot.T @ local @ rot if transposed else rot @ local @ rot.T
+            parts.append(Segment.from_arrays(piece.mass, np.ravel(piece.center_of_mass),
+                                             inertia))
+        return combine(*parts)
+
+    segments = ("P", "T", "C", "A1", "A2", "B1", "B2", "J1", "J2", "K1", "K2")
+    # yeadon's own whole-body inertia uses the transposed rotation, segment by segment
+    np.testing.assert_allclose(combined(segments, transposed=True).inertia,
+                               np.asarray(human.inertia), atol=1e-12)
+    # our pieces (solids of C split between upper torso and head) sum to the whole body
+    whole = combined(segments)
+    np.testing.assert_allclose(combined((*LOWER_TORSO, *UPPER_TORSO, *HEAD, *LEGS)).inertia,
+                               whole.inertia, atol=1e-12)
+    rider = combine(bodies["lower_torso"], bodies["upper_torso"], bodies["head"],
+                    _legs(default, human))
+    np.testing.assert_allclose(rider.inertia, YEADON_TO_BENCHMARK @ np.array(whole.inertia)
+                               @ YEADON_TO_BENCHMARK.T, atol=1e-12)
+
+
+def _legs(par, human):
+    from nohands.parameters import LEGS, _Frame
+
+    bike = _jason_on_browser()
+    return _Frame(par.bicycle_benchmark, bike.parameters["Measured"]).segment(human, LEGS)
+
+
+def test_yeadon_inertia_rotation(default):
+    """A segment tilted forward by the somersault angle: its inertia in yeadon's global frame
+    must be R I R^T (R maps the segment's axes to global). yeadon 2.0.1 returns R^T I R."""
+    from nohands.parameters import YEADON_TO_BENCHMARK, _Frame
+
+    bike = _jason_on_browser()
+    thorax = bike.human.T
+    rot, local = np.asarray(thorax.rot_mat), np.asarray(thorax.rel_inertia)
+    assert rot[2, 1] > 0.1  # the spine leans forward (yeadon y points backward)
+    ours = _Frame(default.bicycle_benchmark, bike.parameters["Measured"]).segment(
+        bike.human, ("T",))
+    expected = YEADON_TO_BENCHMARK @ (rot @ local @ rot.T) @ YEADON_TO_BENCHMARK.T
+    np.testing.assert_allclose(ours.inertia, expected, atol=1e-14)
+    np.testing.assert_allclose(np.asarray(thorax.inertia), rot.T @ local @ rot, atol=1e-14)
+    assert abs(expected[0, 2]) > 1e-3
+
+
+def test_joint_locations(default):
+    """Seat at the hip-joint centre, torso joint at Ls2, neck at Ls5 along the spine."""
+    rider = default.rider
+    seat = np.array(rider.seat_point)
+    for point, level in ((rider.torso_point, 0.277), (rider.neck_point, 0.545)):
+        assert np.linalg.norm(np.array(point) - seat) == pytest.approx(level, abs=1e-9)
+
+
+def test_thesis_profile_budget(data_path):
+    par = load_parameters("Browser", "Jason", "thesis-2025", parse_model("double-combi"))
+    rider = par.rider
+    assert rider.upper_torso.mass == pytest.approx(22.65, abs=0.005)  # T + C, arms omitted
+    assert rider.head.mass == pytest.approx(0.5 * 16.2, abs=0.005)  # C counted 1.5 times
+    assert rider.lower_torso.mass == pytest.approx(17.66, abs=0.005)
+    assert par.rider_mass() == pytest.approx(83.5 - 8.52 + 0.5 * 16.2, abs=0.01)
+    # legs lumped without moving the rear frame's mass centre
+    assert par.benchmark["xB"] == par.bicycle_benchmark["xB"]
+    assert par.benchmark["zB"] == par.bicycle_benchmark["zB"]
+    assert par.benchmark["mB"] == pytest.approx(9.86 + 34.67, abs=0.005)
+    assert rider.damping == {"seat": 10.0, "torso": 10.0, "neck": 10.0}
+    assert rider.torque_gain == 2.0
+    assert par.steer_spring_sign == -1.0
+
+
+def test_thesis_profile_shared_damping(data_path):
+    triple = load_parameters("Browser", "Jason", "thesis-2025", parse_model("triple-pin"))
+    assert set(triple.rider.damping.values()) == {12.0}
+
+
+def test_thesis_neck_sign_error(data_path):
+    """The reference puts the neck 0.111 m too low; with the sign corrected the same
+    construction lands on the acromion level Ls5 (0.545 m above the hip-joint centre)."""
+    par = load_parameters("Browser", "Jason", "thesis-2025", parse_model("triple-pin"))
+    rider = par.rider
+    down = pitch_dcm(par.benchmark["lam"] + rider.frame_pitch)[2]
+
+    def height(point):
+        return -(np.array(point) - np.array(rider.seat_point)) @ down
+
+    corrected = 2 * height(rider.upper_torso.com) - height(rider.neck_point)
+    assert corrected - height(rider.neck_point) == pytest.approx(0.111, abs=0.001)
+    assert corrected == pytest.approx(0.545, abs=0.005)
+
+
+def test_unknown_names(data_path):
+    with pytest.raises(InputError, match="unknown bicycle 'Bmx'"):
+        load_parameters("Bmx", None)
+    with pytest.raises(InputError, match="unknown rider 'Nobody'"):
+        load_parameters("Browser", "Nobody")
+    with pytest.raises(InputError, match="no posture on bicycle 'Fisher'"):
+        load_parameters("Fisher", "Jason")
+    with pytest.raises(InputError, match="unknown profile"):
+        load_parameters("Browser", "Jason", "thesis")

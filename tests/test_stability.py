@@ -1,0 +1,64 @@
+"""Stability of the Browser with Jason against the thesis (Fig. 1.3) and physical limits."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nohands.config import ModelSpec, parse_model
+from nohands.errors import InputError
+from nohands.parameters import load_parameters
+from nohands.stability import Linearization, eigenvalues_vs_speed, stability
+
+THESIS_WEAVE, THESIS_CAPSIZE = 5.15, 7.70  # thesis section 1 / Fig. 1.3 (rigid rider)
+
+
+@pytest.fixture(scope="module")
+def rigid(data_path):
+    return stability("rigid", speeds=np.linspace(0.0, 10.0, 51))
+
+
+def test_rigid_rider_band(rigid):
+    """Default profile: every segment where yeadon seats Jason, inertias rotated correctly
+    (bicycleparameters 1.5.2 with yeadon 2.0.1's transposed rotation gives 5.143/7.721)."""
+    assert rigid.weave_speed == pytest.approx(THESIS_WEAVE, abs=0.05)
+    assert rigid.capsize_speed == pytest.approx(THESIS_CAPSIZE, abs=0.05)
+    assert rigid.stable_speeds == [(rigid.weave_speed, rigid.capsize_speed)]
+    assert rigid.states == ["roll", "steer", "roll_rate", "steer_rate"]
+
+
+def test_stiff_seat_joint_approaches_the_rigid_rider(models, data_path, rigid):
+    parameters = load_parameters("Browser", "Jason")
+    stiff = parameters.rider.__class__(**{**parameters.rider.__dict__,
+                                          "stiffness": {"seat": 1e6, "torso": 0.0,
+                                                        "neck": 0.0}})
+    parameters = parameters.__class__(**{**parameters.__dict__, "rider": stiff})
+    model = models("single-pin")
+    lin = Linearization(model, model.values(parameters), parameters.benchmark["lam"])
+    result = eigenvalues_vs_speed(lin, np.linspace(0.0, 10.0, 51))
+    assert result.weave_speed == pytest.approx(rigid.weave_speed, abs=0.01)
+    assert result.capsize_speed == pytest.approx(rigid.capsize_speed, abs=0.01)
+
+
+def test_passive_rider_is_never_self_stable(models, data_path):
+    """With k = 0 the upper body is an inverted pendulum on a damper: a real unstable mode at
+    every speed, so no stable band, while weave and capsize crossings still exist."""
+    result = stability("double-combi", speeds=np.linspace(0.0, 10.0, 41))
+    assert result.stable_speeds == []
+    assert all(np.max(row.real) > 0.5 for row in result.eigenvalues)
+    assert "seat_shift" not in result.states  # dependent on the lean
+    assert result.weave_speed is not None and result.capsize_speed is not None
+
+
+def test_result_dictionary(rigid):
+    record = rigid.to_dict()
+    assert len(record["speeds"]) == len(record["eigenvalues"]) == 51
+    assert len(record["eigenvalues"][0]) == 4 and len(record["eigenvalues"][0][0]) == 2
+    assert record["weave_speed"] == rigid.weave_speed
+    assert record["model"] == "rigid" and record["rider"] == "Jason"
+
+
+def test_model_without_rider(data_path):
+    with pytest.raises(InputError, match="needs a rider"):
+        stability("single-pin", rider=None)
+    assert ModelSpec(rider=None).name == "bicycle"
+    assert parse_model("rigid").actuated == ()
