@@ -11,7 +11,9 @@ The public API (loaded on first use, so the command line starts quickly):
 ``stability``
     eigenvalues against speed, weave and capsize speeds (``nohands.stability``);
 ``Simulator``
-    forward simulation (``nohands.simulate``).
+    forward simulation (``nohands.simulate``);
+``solve``, ``make_task``, ``Solution``
+    hands-free optimal control and its results (``nohands.ocp``, ``nohands.solution``).
 """
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
@@ -30,6 +32,11 @@ _API = {
     "build_model": "nohands.model",
     "stability": "nohands.stability",
     "Simulator": "nohands.simulate",
+    "solve": "nohands.ocp",
+    "make_task": "nohands.ocp",
+    "TaskSpec": "nohands.config",
+    "SolverSpec": "nohands.config",
+    "Solution": "nohands.solution",
 }
 
 __all__ = sorted(_API)

@@ -69,6 +69,44 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--spring", type=float, default=0.0,
                       help="steer spring rate k [N m/rad] (default: 0)")
     stab.add_argument("--plot", metavar="FILE", help="write a stability plot (PNG, PDF, SVG)")
+
+    from nohands.ocp.guess import GUESSES
+    from nohands.ocp.tasks import TASK_NAMES
+
+    solve = sub.add_parser("solve", help="solve a hands-free optimal-control task")
+    _add_subject(solve, DEFAULT_MODEL)
+    what = solve.add_mutually_exclusive_group()
+    what.add_argument("--task", default="lane-switch", choices=TASK_NAMES,
+                      help="thesis task (default: lane-switch)")
+    what.add_argument("--task-file", metavar="TOML", help="a task defined in a TOML file")
+    solve.add_argument("--speed", type=float, metavar="KMH",
+                       help="speed [km/h]; the duration is path length / speed")
+    solve.add_argument("--duration", type=float, metavar="S", help="duration [s]")
+    weight = solve.add_mutually_exclusive_group()
+    weight.add_argument("--rms", type=float, metavar="M",
+                        help="calibrate the tracking weight to this thesis RMS [m]")
+    weight.add_argument("--tracking-weight", type=float, metavar="W",
+                        help="tracking weight w_t (default: the task's)")
+    solve.add_argument("--spring", type=float, default=0.0, metavar="K",
+                       help="steer spring rate [N m/rad] (default: 0)")
+    solve.add_argument("--nodes", type=int, help="collocation nodes (default: 50 per second)")
+    solve.add_argument("--guess", default="path", choices=GUESSES,
+                       help="initial guess (default: path)")
+    solve.add_argument("--starts", type=int, default=1, metavar="K",
+                       help="try K initial guesses, keep the best optimum (default: 1)")
+    solve.add_argument("--seed", type=int, default=0, help="seed of random guesses")
+    solve.add_argument("--previous", metavar="RUN", help="run folder for --guess previous")
+    solve.add_argument("--method", default="backward-euler",
+                       choices=("backward-euler", "midpoint"), help="collocation method")
+    solve.add_argument("--max-iter", type=int, default=3000, help="IPOPT iteration limit")
+    solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
+                       help="an IPOPT option (repeatable)")
+    solve.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
+                       help="override a bound, SI units or degrees with 'deg' (repeatable)")
+    solve.add_argument("--steer-torque", action="store_true",
+                       help="add a hands-on steer torque input")
+    solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
+    solve.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
 
@@ -175,7 +213,139 @@ def _cmd_stability(args) -> int:
     return 0
 
 
-COMMANDS = {"setup": _cmd_setup, "params": _cmd_params, "stability": _cmd_stability}
+def _number(text: str) -> float:
+    text = text.strip()
+    if text.endswith("deg"):
+        return float(np.deg2rad(float(text[:-3])))
+    return float(text)
+
+
+def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
+    bounds = {}
+    for item in items:
+        name, _, pair = item.partition("=")
+        low, _, high = pair.partition(":")
+        try:
+            bounds[name.strip()] = (_number(low), _number(high))
+        except ValueError:
+            raise InputError(f"malformed bound {item!r}; expected NAME=LO:HI, e.g. "
+                             "roll=-30deg:30deg") from None
+        if bounds[name.strip()][0] > bounds[name.strip()][1]:
+            raise InputError(f"infeasible bound {item!r}: lower above upper")
+    return bounds
+
+
+def _ipopt_options(items: list[str]) -> tuple[tuple[str, object], ...]:
+    options = []
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InputError(f"malformed IPOPT option {item!r}; expected KEY=VALUE")
+        for kind in (int, float):
+            try:
+                options.append((key, kind(value)))
+                break
+            except ValueError:
+                continue
+        else:
+            options.append((key, value))
+    return tuple(options)
+
+
+def _cmd_solve(args) -> int:
+    from dataclasses import replace
+
+    from nohands.config import SolverSpec
+    from nohands.ocp import Reporter, load_task, make_task, solve
+    from nohands.plots import plot_run
+    from nohands.solution import Solution
+    from nohands.units import kmh
+
+    if args.rider is None:
+        raise InputError("solving needs a rider (hands-free riding is done by the rider)")
+    speed = None if args.speed is None else kmh(args.speed)
+    if args.task_file:
+        task = load_task(args.task_file)
+        if args.nodes is not None:
+            task = replace(task, nodes=args.nodes)
+    else:
+        task = make_task(args.task, speed=speed, duration=args.duration, nodes=args.nodes,
+                         tracking_weight=args.tracking_weight, target_rms=args.rms,
+                         steer_stiffness=args.spring, bounds=_bounds(args.bound))
+    if args.task_file and args.bound:
+        merged = {n: (lo, hi) for n, lo, hi in task.bounds} | _bounds(args.bound)
+        task = replace(task, bounds=tuple((n, lo, hi) for n, (lo, hi) in merged.items()))
+    solver = SolverSpec(method=args.method, max_iter=args.max_iter,
+                        options=_ipopt_options(args.ipopt), guess=args.guess,
+                        starts=args.starts, seed=args.seed)
+    previous = Solution.load(args.previous) if args.previous else None
+    result = solve(args.model, task, profile=args.profile, bicycle=args.bicycle,
+                   rider=args.rider, target_rms=args.rms if args.task_file else None,
+                   tracking_weight=args.tracking_weight if args.task_file else None,
+                   solver=solver, steer_torque=args.steer_torque, previous=previous,
+                   reporter=Reporter(quiet=args.quiet or args.json))
+    label = (f"{args.speed:g}kmh" if args.speed is not None else
+             f"{task.duration:g}s")
+    out = args.out or f"results/{result.record['model']['name']}_{task.name}_{label}_" \
+        f"{args.profile}"
+    folder = result.save(out)
+    plot_run(result, folder)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps({**summary, "out": str(folder)}))
+    else:
+        _print_solution(result, folder)
+    if result.record.get("interrupted"):
+        print("nohands: interrupted; the run reached so far is saved", file=sys.stderr)
+        return 130
+    if not result.converged:
+        print(f"nohands: error: the solver did not converge ({summary['status_message']}); "
+              f"the run is saved in {folder}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_solution(result, folder) -> None:
+    from nohands.units import to_kmh
+
+    record, metrics, timings = result.record, result.metrics, result.record["timings"]
+    rows = [
+        ("converged", "yes" if result.converged else "NO", record["status_message"]),
+        ("energy", f"{metrics['energy_J']:.3f}", "J (|torque x joint rate|)"),
+        ("average torque", f"{metrics['avg_torque_Nm']:.3f}", "N m (time mean of sum |r|)"),
+        ("torque integral", f"{metrics['torque_integral_Nms']:.3f}", "N m s"),
+        ("RMS (thesis)", f"{metrics['rms_m']:.4f}", "m"),
+        ("RMS (geometric)", f"{metrics['rms_geometric_m']:.4f}", "m"),
+        ("max deviation", f"{metrics['max_lateral_deviation_m']:.4f}", "m"),
+        ("average speed", f"{to_kmh(metrics['avg_speed_ms']):.2f}", "km/h"),
+        ("tracking weight", f"{record['tracking_weight']:.6g}", "w_t"),
+        ("min steer (before turn)", _fmt(metrics["min_steer_deg"]), "deg"),
+        ("min yaw (before turn)", _fmt(metrics["min_yaw_deg"]), "deg"),
+        ("roll out of turn", _fmt(metrics["roll_out_peak_deg"]), "deg peak"),
+        ("roll out of turn", _fmt(metrics["roll_out_duration_s"]), "s"),
+        ("iterations", f"{record['iterations']}", ""),
+        ("objective", f"{record['objective']:.6g}", ""),
+        ("constraint violation", f"{record['max_constraint_violation']:.2e}", "max"),
+        ("times", f"{timings['total_s']:.1f}", f"s total: equations {timings['model_build_s']:.1f},"
+         f" problem {timings['problem_s']:.1f} (code/compile "
+         f"{timings.get('codegen_compile_s', 0.0):.1f}), IPOPT {timings['solve_s']:.1f}"),
+    ]
+    if len(record["starts"]) > 1:
+        spread = [s["objective"] for s in record["starts"] if s["converged"]]
+        rows.append(("starts", f"{len(spread)}/{len(record['starts'])} converged",
+                     f"objectives {min(spread):.6g}..{max(spread):.6g}" if spread else ""))
+    width = max(len(r[0]) for r in rows)
+    for name, value, unit in rows:
+        print(f"{name:<{width}}  {value:>12}  {unit}")
+    print(f"run saved in {folder}")
+
+
+def _fmt(value) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
+COMMANDS = {"setup": _cmd_setup, "params": _cmd_params, "stability": _cmd_stability,
+            "solve": _cmd_solve}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,16 +1,18 @@
-"""What the user asks for, as plain frozen data: rider joint layout, model options, names.
+"""What the user asks for, as plain frozen data: model, task and solver specs, and names.
 
 A model is named either by one of the thesis names (``single-pin`` ... ``triple-combi``,
 ``rigid``) or explicitly as ``seat=combi,torso=pin,neck=weld``.
 """
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 from nohands.errors import InputError
 
 __all__ = ["DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES", "LateralForceSpec",
-           "ModelSpec", "RiderSpec", "parse_model", "parse_speeds"]
+           "ModelSpec", "PathSpec", "RiderSpec", "SolverSpec", "TaskSpec", "WindSpec",
+           "parse_model", "parse_speeds"]
 
 PROFILES = ("default", "thesis-2025")
 
@@ -97,6 +99,7 @@ class ModelSpec:
 
     ``rider=None`` is the bicycle alone. The steer spring-damper is always part of the model;
     its rates are parameters (zero unless set), so changing them needs no rebuild.
+    ``lateral_force`` adds a known lateral force trajectory (e.g. a crosswind).
     """
 
     rider: RiderSpec | None = field(default_factory=RiderSpec)
@@ -142,3 +145,126 @@ def parse_speeds(text: str) -> tuple[float, float, int]:
     if not (0 <= start < stop) or count < 2:
         raise InputError(f"speed range {text!r} needs 0 <= START < STOP and COUNT >= 2")
     return start, stop, count
+
+
+PATH_KINDS = ("lane-switch", "turn", "straight", "y-of-x", "polyline")
+WIND_KINDS = ("thesis", "constant", "expression")
+METHODS = ("backward-euler", "midpoint")
+
+
+def _positive(name: str, value: float) -> None:
+    if not value > 0:
+        raise InputError(f"{name} must be positive, got {value:g}")
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """A path in the ground plane, starting at the origin heading along x.
+
+    ``lane-switch``: straight, cosine switch by ``lateral``, straight, cosine switch back,
+    straight, each ``section`` long (double lane switch). ``turn``: a straight of
+    ``section``, a quarter circle of ``radius`` to the right (+y) and a straight of
+    ``section``. ``straight``: ``length`` along x. ``y-of-x``: a smooth curve through
+    ``points`` (x increasing). ``polyline``: straight segments through ``points``.
+    """
+
+    kind: str = "lane-switch"
+    lateral: float = 2.0
+    section: float = 6.0
+    radius: float = 6.0
+    length: float = 30.0
+    points: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in PATH_KINDS:
+            raise InputError(f"unknown path kind {self.kind!r}; choose one of "
+                             f"{', '.join(PATH_KINDS)}")
+        for name in ("section", "radius", "length"):
+            _positive(f"path {name}", getattr(self, name))
+        if self.kind in ("y-of-x", "polyline"):
+            object.__setattr__(self, "points", tuple((float(x), float(y))
+                                                      for x, y in self.points))
+            if len(self.points) < 2 or self.points[0] != (0.0, 0.0):
+                raise InputError(f"a {self.kind} path needs at least two points, the first "
+                                 "at (0, 0)")
+            xs = [p[0] for p in self.points]
+            if self.kind == "y-of-x" and any(b <= a for a, b in itertools.pairwise(xs)):
+                raise InputError("the x values of a y-of-x path must increase")
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """A lateral force F(t) [N] on the rider: the thesis' crosswind (Eq. 2.17) times
+    ``scale``, a constant ``value``, or an ``expression`` in t [s] (e.g. ``"50*sin(t)"``)."""
+
+    kind: str = "thesis"
+    scale: float = 1.0
+    value: float = 0.0
+    expression: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in WIND_KINDS:
+            raise InputError(f"unknown wind kind {self.kind!r}; choose one of "
+                             f"{', '.join(WIND_KINDS)}")
+        if self.kind == "expression" and not self.expression.strip():
+            raise InputError("a wind expression is empty")
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A trajectory-tracking task: path, duration, nodes, weights, constraints, loads.
+
+    ``final`` fixes named states at the last node; ``bounds`` overrides the default bounds of
+    named states or inputs as (name, lower, upper). ``tracking_weight`` is w_t (the control
+    weight w_r is 1); with ``target_rms`` the solve searches w_t to reach that thesis RMS.
+    """
+
+    name: str
+    path: PathSpec
+    duration: float
+    nodes: int
+    tracking_weight: float = 1000.0
+    target_rms: float | None = None
+    final: tuple[tuple[str, float], ...] = ()
+    bounds: tuple[tuple[str, float, float], ...] = ()
+    wind: WindSpec | None = None
+    steer_stiffness: float = 0.0
+    steer_damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        _positive("the duration", self.duration)
+        _positive("the tracking weight", self.tracking_weight)
+        if self.nodes < 2:
+            raise InputError(f"a task needs at least 2 nodes, got {self.nodes}")
+        if self.target_rms is not None:
+            _positive("the target RMS", self.target_rms)
+        for name, lower, upper in self.bounds:
+            if not lower <= upper:
+                raise InputError(f"infeasible bounds for {name}: {lower:g} > {upper:g}")
+
+    @property
+    def interval(self) -> float:
+        """Time between nodes [s]."""
+        return self.duration / (self.nodes - 1)
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """How to solve: collocation ``method``, IPOPT settings, initial guess(es)."""
+
+    method: str = "backward-euler"
+    max_iter: int = 3000
+    tol: float = 1e-8
+    options: tuple[tuple[str, object], ...] = ()
+    guess: str = "path"
+    starts: int = 1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(f"unknown collocation method {self.method!r}; choose one of "
+                             f"{', '.join(METHODS)}")
+        if self.starts < 1:
+            raise InputError(f"--starts must be at least 1, got {self.starts}")
+        if self.max_iter < 1:
+            raise InputError(f"max_iter must be at least 1, got {self.max_iter}")

@@ -1,15 +1,63 @@
 """Check that IPOPT (through cyipopt) really loads and solves, with a version >= 3.14."""
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from functools import lru_cache
 
 import numpy as np
 
-from nohands.errors import NohandsError
+from nohands.errors import InputError, NohandsError
 
-__all__ = ["MIN_VERSION", "require_ipopt"]
+__all__ = ["MIN_VERSION", "checked_options", "require_ipopt"]
 
 MIN_VERSION = (3, 14)
+
+
+class _Square:
+    def objective(self, x):
+        return float((x[0] - 2.0) ** 2)
+
+    def gradient(self, x):
+        return np.array([2.0 * (x[0] - 2.0)])
+
+
+@contextlib.contextmanager
+def _silent_stdout():
+    """Silence IPOPT's own (C-level) messages on file descriptor 1."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(os.devnull, "w") as devnull:
+        os.dup2(devnull.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def checked_options(options) -> tuple[tuple[str, object], ...]:
+    """IPOPT options with integer values turned into reals where IPOPT wants a real; an
+    InputError names any option IPOPT rejects."""
+    import cyipopt
+
+    problem = cyipopt.Problem(n=1, m=0, problem_obj=_Square(), lb=[-1.0], ub=[1.0])
+    accepted = []
+    with _silent_stdout():
+        for key, value in options:
+            candidates = [value] + ([float(value)] if isinstance(value, int) else [])
+            for candidate in candidates:
+                try:
+                    problem.add_option(key, candidate)
+                except TypeError:
+                    continue
+                accepted.append((key, candidate))
+                break
+            else:
+                raise InputError(f"IPOPT rejects the option {key}={value} (unknown option or "
+                                 "wrong type of value)")
+    return tuple(accepted)
 
 
 @lru_cache(maxsize=1)
@@ -23,13 +71,6 @@ def require_ipopt() -> tuple[int, ...]:
     if version < MIN_VERSION:
         raise NohandsError(f"IPOPT {'.'.join(map(str, version))} is too old; nohands needs "
                            f">= {'.'.join(map(str, MIN_VERSION))} (see README, set-up)")
-
-    class _Square:
-        def objective(self, x):
-            return float((x[0] - 2.0) ** 2)
-
-        def gradient(self, x):
-            return np.array([2.0 * (x[0] - 2.0)])
 
     problem = cyipopt.Problem(n=1, m=0, problem_obj=_Square(), lb=[-10.0], ub=[10.0])
     problem.add_option("print_level", 0)

@@ -101,11 +101,14 @@ class Simulator:
 
     def simulate(self, initial: dict[str, float], duration: float, num: int = 101,
                  signals: dict[str, Signal] | None = None, method: str = "LSODA",
-                 rtol: float = 1e-8, atol: float = 1e-10) -> Simulation:
+                 rtol: float = 1e-8, atol: float = 1e-10,
+                 stop: Callable[[np.ndarray], float] | None = None) -> Simulation:
         """Integrate from ``initial`` (named states, others zero) for ``duration`` seconds.
 
         The dependent speeds of ``initial`` are replaced by consistent ones; the dependent
         coordinates must be given consistently by the caller (e.g. the upright pitch).
+        ``stop(state)`` ends the simulation early where it crosses zero (then fewer than
+        ``num`` samples are returned).
         """
         names = self.model.state_names
         unknown = set(initial) - set(names)
@@ -121,12 +124,17 @@ class Simulator:
             q, u = x[:n], self.consistent_speeds(x[:n], x[n:], r)
             return np.concatenate([u, self.accelerations(q, u, r)])
 
+        events = None
+        if stop is not None:
+            def events(t, x):
+                return stop(x)
+            events.terminal = True
         times = np.linspace(0.0, duration, num)
         sol = solve_ivp(rhs, (0.0, duration), x0, method=method, t_eval=times, rtol=rtol,
-                        atol=atol)
+                        atol=atol, events=events)
         if not sol.success:
             raise ComputationError(f"simulation failed: {sol.message}")
-        states = sol.y.T.copy()
+        states, times = sol.y.T.copy(), sol.t
         for k in range(len(times)):
             states[k, n:] = self.consistent_speeds(states[k, :n], states[k, n:],
                                                    signal(times[k]))

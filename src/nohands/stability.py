@@ -17,27 +17,12 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 
 import numpy as np
-import sympy as sm
 from scipy.optimize import brentq, linear_sum_assignment
-from sympy.physics.mechanics import dynamicsymbols
 
-from nohands.errors import ComputationError, InputError
+from nohands.errors import InputError
+from nohands.upright import Constraints, complex_jacobian
 
 __all__ = ["Linearization", "StabilityResult", "eigenvalues_vs_speed", "stability"]
-
-STEP = 1e-30  # complex-step size
-
-
-def _complex_jacobian(func, args: list[np.ndarray], which: int) -> np.ndarray:
-    """Jacobian of ``func(*args)`` with respect to ``args[which]`` by complex steps."""
-    base = [np.asarray(a, dtype=complex) for a in args]
-    columns = []
-    for j in range(base[which].size):
-        shifted = [a.copy() for a in base]
-        shifted[which][j] += 1j * STEP
-        columns.append(np.imag(np.asarray(func(*shifted), dtype=complex).ravel()) / STEP)
-    return np.array(columns).T
-
 
 class Linearization:
     """State matrices ``A(v)`` of a model about upright rolling, for given parameter values.
@@ -47,70 +32,30 @@ class Linearization:
     """
 
     def __init__(self, model, values: dict, pitch_guess: float) -> None:
-        t = dynamicsymbols._t
         self.model = model
-        q, u = list(model.coordinates.values()), list(model.speeds.values())
-        self._n = len(q)
-        qs, us = sm.symbols(f"q:{self._n}"), sm.symbols(f"u:{self._n}")
-        uds = sm.symbols(f"ud:{self._n}")
-        zero = {s: 0 for s in (*model.inputs.values(), *model.known.values())}
-        numeric = {s: sm.Float(v) for s, v in values.items()}
-        rename = {**dict(zip(q, qs, strict=True)), **dict(zip(u, us, strict=True))}
-        rename.update({ui.diff(t): udi for ui, udi in zip(u, uds, strict=True)})
-        rename.update({qi.diff(t): ui for qi, ui in zip(q, us, strict=True)})
-
-        def prepare(matrix):
-            return sm.ImmutableMatrix(matrix).xreplace(zero).xreplace(numeric).xreplace(rename)
-
-        holonomic = model.holonomic
-        hol_rate = holonomic.diff(t).xreplace(
-            {qi.diff(t): ui for qi, ui in zip(q, u, strict=True)})
-        args = (qs, us, uds)
-        self._dyn = sm.lambdify(args, prepare(model.dynamical), cse=True)
-        self._vel = sm.lambdify(args, prepare(sm.Matrix.vstack(model.nonholonomic, hol_rate)),
-                                cse=True)
-        self._hol = sm.lambdify(args, prepare(holonomic), cse=True)
-        names = list(model.coordinates)
-        self._q_dep = [names.index(n) for n in model.dependent_coordinates]
-        self._q_ind = [i for i in range(self._n) if i not in self._q_dep]
-        speed_names = list(model.speeds)
-        self._u_dep = [speed_names.index(n) for n in model.dependent_speeds]
-        self._u_ind = [i for i in range(self._n) if i not in self._u_dep]
-        self._wheel = speed_names.index("rear_wheel_rate")
-        self._radius = next(v for s, v in values.items() if s.name == "rear_wheel_r")
-        self._pitch = names.index("pitch")
+        self.constraints = Constraints(model, values)
+        self._dyn = self.constraints.lambdify(model.dynamical)
+        self._n = self.constraints.n
+        self._q_dep, self._q_ind = self.constraints.q_dep, self.constraints.q_ind
+        self._u_dep, self._u_ind = self.constraints.u_dep, self.constraints.u_ind
         self._pitch_guess = pitch_guess
+        names, speed_names = list(model.coordinates), list(model.speeds)
         self.state_names = ([names[i] for i in self._q_ind] +
                             [speed_names[i] for i in self._u_ind])
         self._keep = None
 
     def operating_point(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates and speeds of upright rolling at ``speed`` (m/s)."""
-        q, u, zero = np.zeros(self._n), np.zeros(self._n), np.zeros(self._n)
-        q[self._pitch] = self._pitch_guess
-        for _ in range(50):
-            residual = np.asarray(self._hol(q, u, zero), dtype=float).ravel()
-            if np.max(np.abs(residual), initial=0.0) < 1e-14:
-                break
-            jac = _complex_jacobian(self._hol, [q, u, zero], 0)[:, self._q_dep]
-            q[self._q_dep] -= np.linalg.solve(jac, residual)
-        else:
-            raise ComputationError("the holonomic constraints have no upright solution")
-        u[self._wheel] = -speed / self._radius
-        vel_u = _complex_jacobian(self._vel, [q, u, zero], 1)
-        u[self._u_dep] = -np.linalg.solve(vel_u[:, self._u_dep], vel_u[:, self._u_ind] @
-                                          u[self._u_ind])
-        return q, u
+        return self.constraints.upright(speed, self._pitch_guess)
 
     def full_matrix(self, speed: float) -> np.ndarray:
         """``A`` in all independent coordinates and speeds (``state_names``)."""
         q, u = self.operating_point(speed)
         zero = np.zeros(self._n)
         point = [q, u, zero]
-        dyn_q, dyn_u = (_complex_jacobian(self._dyn, point, i) for i in (0, 1))
-        dyn_ud = _complex_jacobian(self._dyn, point, 2)
-        vel_q, vel_u = (_complex_jacobian(self._vel, point, i) for i in (0, 1))
-        hol_q = _complex_jacobian(self._hol, point, 0)
+        dyn_q, dyn_u, dyn_ud = (complex_jacobian(self._dyn, point, i) for i in (0, 1, 2))
+        vel_q, vel_u = (complex_jacobian(self.constraints.vel, point, i) for i in (0, 1))
+        hol_q = complex_jacobian(self.constraints.hol, point, 0)
         qi, qd, ui, ud = self._q_ind, self._q_dep, self._u_ind, self._u_dep
         # dq = Tq dq_ind (holonomic); du = Su du_ind + Sq dq (velocity constraints)
         tq = np.zeros((self._n, len(qi)))

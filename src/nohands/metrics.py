@@ -1,0 +1,73 @@
+"""Metrics of a trajectory (thesis section 2.5 and SPEC section 4), all by name.
+
+* ``energy_J``: sum over inputs and nodes of ``|r_i omega_i| dt`` (Eq. 2.9b), ``omega_i`` the
+  rate of the actuated joint; ``avg_torque_Nm``: time average of ``sum_i |r_i|`` (what thesis
+  Table C.1 reports); ``torque_integral_Nms``: its integral. With the ``h`` convention the
+  sum runs over nodes 1..N-1 with dt = h (the backward-Euler quadrature); the reference code
+  summed all N nodes with dt = duration/N.
+* ``rms_m``: RMS distance from the rear contact at node k to the k-th of N reference points
+  on the path (Eq. 2.8, includes longitudinal lag); ``rms_geometric_m``: RMS distance to
+  the nearest point of the path; ``max_lateral_deviation_m``: the largest of those.
+* ``avg_speed_ms``: mean of ``-rear_wheel_rate * rR``.
+* Counter-steer indicators over the nodes before the turn starts (the whole run for paths
+  without a turn): ``min_steer_deg``, ``min_yaw_deg``; and ``roll_out_peak_deg`` /
+  ``roll_out_duration_s``: roll out of the turn (to the left in the thesis' right turn).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["JOINT_RATES", "trajectory_metrics"]
+
+JOINT_RATES = {"seat_torque": "seat_lean_rate", "torso_torque": "torso_lean_rate",
+               "neck_torque": "neck_lean_rate", "steer_torque": "steer_rate"}
+
+
+def _quadrature(times: np.ndarray, interval: str) -> np.ndarray:
+    """Weights w_k such that sum_k w_k f_k approximates the integral over the run."""
+    nodes, duration = len(times), times[-1] - times[0]
+    if interval == "duration/N":
+        return np.full(nodes, duration / nodes)
+    weights = np.full(nodes, duration / (nodes - 1))
+    weights[0] = 0.0
+    return weights
+
+
+def trajectory_metrics(times, states, state_names, inputs, input_names, path,
+                       rear_radius: float, interval: str = "h") -> dict[str, float | None]:
+    """Metrics of a trajectory (states (N, n), inputs (N, m)) on ``path``."""
+    times, states, inputs = (np.asarray(a, dtype=float) for a in (times, states, inputs))
+    column = {name: states[:, i] for i, name in enumerate(state_names)}
+    weights = _quadrature(times, interval)
+    duration = times[-1] - times[0]
+    power = {name: np.abs(inputs[:, j] * column[JOINT_RATES[name]])
+             for j, name in enumerate(input_names)}
+    magnitude = np.abs(inputs).sum(axis=1) if len(input_names) else np.zeros(len(times))
+    x, y = column["x"], column["y"]
+    reference = path.reference_points(len(times))
+    lag = np.hypot(x - reference[:, 0], y - reference[:, 1])
+    distance = path.distance(x, y)
+    before = x < path.turn_start if path.turn_start is not None else np.ones(len(x), bool)
+    steer, yaw, roll = (np.rad2deg(column[n]) for n in ("steer", "yaw", "roll"))
+    metrics = {
+        "energy_J": float(sum(np.sum(weights * p) for p in power.values())),
+        "avg_torque_Nm": float(np.sum(weights * magnitude) / duration),
+        "torque_integral_Nms": float(np.sum(weights * magnitude)),
+        "rms_m": float(np.sqrt(np.mean(lag**2))),
+        "rms_geometric_m": float(np.sqrt(np.mean(distance**2))),
+        "max_lateral_deviation_m": float(np.max(distance)),
+        "avg_speed_ms": float(np.mean(-column["rear_wheel_rate"] * rear_radius)),
+        "min_steer_deg": float(np.min(steer[before])) if before.any() else None,
+        "min_yaw_deg": float(np.min(yaw[before])) if before.any() else None,
+        "max_abs_roll_deg": float(np.max(np.abs(roll))),
+        "max_abs_steer_deg": float(np.max(np.abs(steer))),
+        "roll_out_peak_deg": None,
+        "roll_out_duration_s": None,
+    }
+    for name, p in power.items():
+        metrics[f"energy_{name}_J"] = float(np.sum(weights * p))
+    if path.turn_start is not None:
+        outward = -roll  # the thesis' turn is to the right: leaning out is a negative roll
+        metrics["roll_out_peak_deg"] = float(max(np.max(outward), 0.0))
+        metrics["roll_out_duration_s"] = float(np.sum(np.diff(times)[outward[1:] > 0.0]))
+    return metrics

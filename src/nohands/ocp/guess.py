@@ -1,0 +1,124 @@
+"""Initial guesses (thesis Table 2.2) for the collocation problem.
+
+``path``: the rear contact moving along the path at the mean speed, heading along it, wheels
+rolling, and the steer and roll of a steady turn of the path's curvature (kinematic steer
+``atan(w kappa / cos(lambda))``, lean ``atan(v^2 kappa / g)``), rider upright (the thesis'
+"path" guess made kinematically consistent); ``simulated``: forward simulation with zero
+inputs (wind on when present) from the upright start at the mean speed, held after the
+bicycle falls past the roll bound; ``zeros``;
+``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
+resampled onto the new time grid by fraction of the duration.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from nohands.errors import ComputationError, InputError
+
+__all__ = ["GUESSES", "initial_guess", "start_strategies"]
+
+GUESSES = ("path", "simulated", "zeros", "ones", "random", "previous")
+
+
+def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, int]]:
+    """``count`` (strategy, seed) pairs: ``first``, then path, simulated, zeros and seeded
+    random guesses."""
+    order = [(first, seed), ("path", seed), ("simulated", seed), ("zeros", seed)]
+    order += [("random", seed + k) for k in range(count)]
+    unique = list(dict.fromkeys(order))
+    return unique[:count]
+
+
+def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
+                  simulator=None) -> np.ndarray:
+    """Free vector for ``problem`` from a guess ``strategy``."""
+    nodes, n, m = problem.nodes, len(problem.state_names), len(problem.input_names)
+    if strategy == "zeros":
+        return np.zeros(nodes * (n + m))
+    if strategy == "ones":
+        return np.ones(nodes * (n + m))
+    if strategy == "random":
+        rng = np.random.default_rng(seed)
+        return rng.uniform(-np.pi / 2, np.pi / 2, nodes * (n + m))
+    if strategy == "path":
+        return problem.pack(_path_states(problem), np.zeros((nodes, m)))
+    if strategy == "simulated":
+        if simulator is None:
+            raise ComputationError("the simulated guess needs a simulator")
+        return problem.pack(_simulated_states(problem, simulator), np.zeros((nodes, m)))
+    if strategy == "previous":
+        if previous is None:
+            raise InputError("the 'previous' guess needs a stored solution (--previous RUN)")
+        return _resampled(problem, previous)
+    raise InputError(f"unknown guess {strategy!r}; choose one of {', '.join(GUESSES)}")
+
+
+def _radius(problem, name: str) -> float:
+    return next(v for s, v in problem.values.items() if s.name == name)
+
+
+def _path_states(problem) -> np.ndarray:
+    nodes, names = problem.nodes, problem.state_names
+    states = np.zeros((nodes, len(names)))
+    points = problem.path.sample(nodes)
+    heading = problem.path.headings(nodes)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    speed = arc[-1] / problem.task.duration
+    rr, rf = _radius(problem, "rear_wheel_r"), _radius(problem, "front_wheel_r")
+    column = {name: i for i, name in enumerate(names)}
+    states[:, :len(problem.upright)] = problem.upright
+    states[:, column["x"]], states[:, column["y"]] = points[:, 0], points[:, 1]
+    states[:, column["yaw"]] = heading
+    states[:, column["rear_wheel"]], states[:, column["front_wheel"]] = -arc / rr, -arc / rf
+    rate = np.gradient(points, problem.times, axis=0)
+    states[:, column["x_rate"]], states[:, column["y_rate"]] = rate[:, 0], rate[:, 1]
+    states[:, column["yaw_rate"]] = np.gradient(heading, problem.times)
+    states[:, column["rear_wheel_rate"]] = -speed / rr
+    states[:, column["front_wheel_rate"]] = -speed / rf
+    curvature = np.gradient(heading, arc)
+    gravity = next(v for s, v in problem.values.items() if s.name == "g")
+    lam, wheelbase = problem.geometry["lam"], problem.geometry["w"]
+    for name, angle in (("steer", np.arctan(wheelbase * curvature / np.cos(lam))),
+                        ("roll", np.arctan(speed**2 * curvature / gravity))):
+        lower, upper = problem.bounds.get(name, (-np.inf, np.inf))
+        states[:, column[name]] = np.clip(angle, lower, upper)
+        states[:, column[f"{name}_rate"]] = np.gradient(states[:, column[name]], problem.times)
+    return states
+
+
+def _simulated_states(problem, simulator) -> np.ndarray:
+    names, nodes = problem.state_names, problem.nodes
+    speed = problem.path.length / problem.task.duration
+    q, u = problem.constraints.upright(speed, problem.upright[names.index("pitch")])
+    start = dict(zip(names, np.concatenate([q, u]), strict=True))
+    signals = {name: (lambda t, v=values: float(np.interp(t, problem.times, v)))
+               for name, values in problem.known.items()}
+    roll_limit = problem.bounds.get("roll", (-np.pi / 4, np.pi / 4))[1]
+    motion = simulator.simulate(start, problem.task.duration, nodes, signals=signals,
+                                stop=lambda x: abs(x[names.index("roll")]) - roll_limit)
+    states = motion.states
+    if len(states) < nodes:  # fell: hold the last state, keep rolling along the heading
+        last, held = states[-1], np.repeat(states[-1:], nodes - len(states), axis=0)
+        elapsed = problem.times[len(states):] - motion.times[-1]
+        for coordinate in ("x", "y", "rear_wheel", "front_wheel"):
+            i = names.index(coordinate)
+            held[:, i] = last[i] + last[names.index(f"{coordinate}_rate")] * elapsed
+        states = np.vstack([states, held])
+    return states
+
+
+def _resampled(problem, previous) -> np.ndarray:
+    fraction = problem.times / problem.task.duration
+    old = previous.times / previous.times[-1]
+
+    def column(source_names, data, name):
+        if name in source_names:
+            return np.interp(fraction, old, data[:, source_names.index(name)])
+        return np.zeros(problem.nodes)
+
+    states = np.column_stack([column(previous.state_names, previous.states, name)
+                              for name in problem.state_names])
+    inputs = np.column_stack([column(previous.input_names, previous.inputs, name)
+                              for name in problem.input_names]) if problem.input_names else \
+        np.zeros((problem.nodes, 0))
+    return problem.pack(states, inputs)

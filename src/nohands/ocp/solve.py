@@ -1,0 +1,360 @@
+"""Solve a task for a model: build, guess, run IPOPT, calibrate, verify, measure.
+
+``solve`` is the Python face of ``nohands solve``: it returns a ``Solution`` whose record
+holds the spec, the metrics, IPOPT's statistics, the timings, the verification and the
+outcome of every start. A solve that did not converge is returned too, flagged
+(``converged`` false); Ctrl-C stops IPOPT between iterations and returns what was reached.
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+import signal
+import sys
+import time
+from dataclasses import asdict, replace
+from datetime import UTC, datetime
+from importlib.metadata import version
+
+import numpy as np
+
+from nohands.config import LateralForceSpec, ModelSpec, SolverSpec, TaskSpec, parse_model
+from nohands.errors import InputError
+from nohands.metrics import trajectory_metrics
+from nohands.ocp.guess import initial_guess, start_strategies
+from nohands.ocp.problem import CONVENTIONS, CollocationProblem
+from nohands.ocp.tasks import make_task
+from nohands.solution import Solution
+
+__all__ = ["RMS_TOLERANCE", "Reporter", "solve"]
+
+RMS_TOLERANCE = 0.003  # m, calibration to a target RMS
+CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
+MAX_CALIBRATION_SOLVES = 12
+VERIFY_HORIZON = 1.0  # s of forward simulation compared with the collocation trajectory
+
+
+class Reporter:
+    """Progress on stderr: stages, and IPOPT iterations every ``every`` iterations."""
+
+    def __init__(self, quiet: bool = False, every: int = 10, stream=None) -> None:
+        self.quiet, self.every, self.stream = quiet, every, stream or sys.stderr
+
+    def stage(self, text: str) -> None:
+        """Report a stage."""
+        if not self.quiet:
+            print(text, file=self.stream, flush=True)
+
+    def iteration(self, count: int, objective: float, inf_pr: float, inf_du: float) -> None:
+        """Report an IPOPT iteration."""
+        if not self.quiet and count % self.every == 0:
+            print(f"    iter {count:4d}  objective {objective:11.5e}  infeasibility "
+                  f"{inf_pr:8.2e}  dual {inf_du:8.2e}", file=self.stream, flush=True)
+
+
+@contextlib.contextmanager
+def _codegen_timer(timings: dict):
+    """Time opty's code generation and compilation (or cache load) and note which."""
+    from opty import direct_collocation
+
+    original = direct_collocation.ufuncify_matrix
+    messages: list[str] = []
+
+    class _Collect(logging.Handler):
+        def emit(self, record):
+            messages.append(record.getMessage())
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            timings["codegen_compile_s"] = (timings.get("codegen_compile_s", 0.0) +
+                                            time.perf_counter() - start)
+
+    logger = logging.getLogger("opty.utils")
+    handler, level = _Collect(), logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    direct_collocation.ufuncify_matrix = timed
+    try:
+        yield
+    finally:
+        direct_collocation.ufuncify_matrix = original
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+        timings["compiled"] = any("Compiling" in m for m in messages)
+
+
+@contextlib.contextmanager
+def _interruptible(problem: CollocationProblem):
+    """Ctrl-C asks IPOPT to stop at the next iteration instead of killing the process."""
+    def request_stop(signum, frame):
+        problem.stop_requested = True
+
+    try:
+        previous = signal.signal(signal.SIGINT, request_stop)
+    except ValueError:  # not in the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter) -> dict:
+    problem.iterations = 0
+    start = time.perf_counter()
+    with _interruptible(problem):
+        free, info = problem.opty.solve(guess)
+    message = info["status_msg"]
+    return {"free": free, "status": int(info["status"]),
+            "status_message": message.decode() if isinstance(message, bytes) else message,
+            "converged": int(info["status"]) in CONVERGED, "objective": float(info["obj_val"]),
+            "iterations": int(problem.iterations),
+            "solve_s": time.perf_counter() - start,
+            "interrupted": bool(problem.stop_requested)}
+
+
+def _measure(problem: CollocationProblem, free: np.ndarray) -> dict:
+    """All trajectory metrics of a free vector."""
+    states, inputs = problem.unpack(free)
+    radius = next(v for s, v in problem.values.items() if s.name == "rear_wheel_r")
+    return trajectory_metrics(problem.times, states, problem.state_names, inputs,
+                              problem.input_names, problem.path, radius,
+                              problem.conventions.energy_interval)
+
+
+def _with_metrics(problem: CollocationProblem, entry: dict) -> dict:
+    """``entry`` (an IPOPT outcome) with its headline metrics."""
+    metrics = _measure(problem, entry["free"])
+    entry.update({k: metrics[k] for k in ("energy_J", "avg_torque_Nm", "rms_m",
+                                          "rms_geometric_m")})
+    return entry
+
+
+def _best(outcomes: list[dict]) -> dict:
+    converged = [o for o in outcomes if o["converged"]]
+    pool = converged or outcomes
+    return min(pool, key=lambda o: o["objective"])
+
+
+def _calibrate(problem: CollocationProblem, first: dict, target: float,
+               reporter: Reporter) -> tuple[dict, list[dict]]:
+    """Search log(w_t) until the thesis RMS is within RMS_TOLERANCE of ``target``: factors of
+    10 until the target is bracketed, then the Illinois variant of regula falsi on log RMS
+    against log w_t. Each solve warm-starts from the converged solve nearest in w_t."""
+    history = [_with_metrics(problem, dict(first, tracking_weight=problem.weight))]
+
+    def report(entry):
+        reporter.stage(f"  w_t {entry['tracking_weight']:10.4g}  RMS {entry['rms_m']:.4f} m  "
+                       f"{'converged' if entry['converged'] else 'NOT converged'}, "
+                       f"{entry['iterations']} iterations")
+
+    def run(weight: float) -> dict:
+        nearest = min((h for h in history if h["converged"]), default=history[-1],
+                      key=lambda h: abs(np.log(h["tracking_weight"] / weight)))
+        problem.weight = weight
+        entry = _with_metrics(problem, _ipopt(problem, nearest["free"], reporter))
+        entry["tracking_weight"] = weight
+        history.append(entry)
+        report(entry)
+        return entry
+
+    def good(h):
+        return h["converged"] and abs(h["rms_m"] - target) <= RMS_TOLERANCE
+
+    def residual(h):  # positive: tracking too loose, raise w_t
+        return float(np.log(h["rms_m"] / target))
+
+    report(history[0])
+    bracket, kept = None, None  # ((log w, residual) looser, (log w, residual) tighter)
+    while not any(good(h) for h in history) and len(history) < MAX_CALIBRATION_SOLVES:
+        last = history[-1]
+        if last["interrupted"] or not any(h["converged"] for h in history):
+            break
+        usable = [h for h in history if h["converged"]]
+        loose = [h for h in usable if h["rms_m"] > target]
+        tight = [h for h in usable if h["rms_m"] < target]
+        if not (loose and tight):
+            weight = (max(h["tracking_weight"] for h in loose) * 10.0 if loose else
+                      min(h["tracking_weight"] for h in tight) / 10.0)
+            run(weight)
+            continue
+        if bracket is None:
+            lo = max(loose, key=lambda h: h["tracking_weight"])
+            hi = min(tight, key=lambda h: h["tracking_weight"])
+            bracket = [[np.log(lo["tracking_weight"]), residual(lo)],
+                       [np.log(hi["tracking_weight"]), residual(hi)]]
+        (a, fa), (b, fb) = bracket
+        point = run(float(np.exp(a - fa * (b - a) / (fb - fa))))
+        if not point["converged"]:
+            break
+        side = 0 if residual(point) > 0 else 1
+        bracket[side] = [np.log(point["tracking_weight"]), residual(point)]
+        if kept == 1 - side:  # the other end was kept twice: halve its residual (Illinois)
+            bracket[1 - side][1] /= 2.0
+        kept = 1 - side
+    chosen = [h for h in history if good(h)]
+    best = min(chosen, key=lambda h: abs(h["rms_m"] - target)) if chosen else min(
+        history, key=lambda h: (not h["converged"], abs(h["rms_m"] - target)))
+    problem.weight = best["tracking_weight"]
+    return best, history
+
+
+def _verify(problem: CollocationProblem, free: np.ndarray, simulator, objective: float
+            ) -> dict:
+    states, inputs = problem.unpack(free)
+    check = {
+        "max_constraint_violation": problem.max_violation(free),
+        "max_bound_violation": problem.bound_violation(free),
+        "objective_recomputed": float(problem.objective(free)),
+    }
+    check["objective_mismatch"] = abs(check["objective_recomputed"] - objective)
+    horizon = min(VERIFY_HORIZON, problem.task.duration)
+    keep = problem.times <= horizon + 1e-12
+    signals = {name: (lambda t, v=inputs[:, j]: float(np.interp(t, problem.times, v)))
+               for j, name in enumerate(problem.input_names)}
+    signals.update({name: (lambda t, v=v: float(np.interp(t, problem.times, v)))
+                    for name, v in problem.known.items()})
+    try:
+        motion = simulator.simulate(dict(zip(problem.state_names, states[0], strict=True)),
+                                    float(problem.times[keep][-1]), int(keep.sum()),
+                                    signals=signals)
+    except Exception as exc:  # the forward simulation is a check, not part of the answer
+        check["simulation_error"] = str(exc)
+        return check
+    names = problem.state_names
+    ours = states[keep][:len(motion.times)]
+
+    def deviation(name, scale=1.0):
+        i = names.index(name)
+        return float(np.max(np.abs(motion.states[:, i] - ours[:, i])) * scale)
+
+    check.update(simulation_horizon_s=float(motion.times[-1]),
+                 simulation_roll_error_deg=deviation("roll", 180 / np.pi),
+                 simulation_steer_error_deg=deviation("steer", 180 / np.pi),
+                 simulation_position_error_m=float(np.max(np.hypot(
+                     motion["x"] - ours[:, names.index("x")],
+                     motion["y"] - ours[:, names.index("y")]))))
+    return check
+
+
+def _versions() -> dict[str, str]:
+    import cyipopt
+
+    names = ("nohands", "sympy", "symbrim", "opty", "cyipopt-wheels", "numpy", "scipy",
+             "bicycleparameters", "yeadon")
+    found = {name: version(name) for name in names}
+    found["ipopt"] = ".".join(map(str, cyipopt.IPOPT_VERSION))
+    return found
+
+
+def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
+          speed: float | None = None, duration: float | None = None,
+          profile: str = "default", bicycle: str = "Browser", rider: str = "Jason",
+          tracking_weight: float | None = None, target_rms: float | None = None,
+          spring: float = 0.0, nodes: int | None = None, solver: SolverSpec | None = None,
+          steer_torque: bool = False, previous: Solution | None = None,
+          reporter: Reporter | None = None) -> Solution:
+    """Solve ``task`` (a name or a TaskSpec) for ``model`` at ``speed`` [m/s].
+
+    Returns a Solution; see the module docstring. ``target_rms`` [m] calibrates the
+    tracking weight; ``spring`` is the steer spring rate [N m/rad] (profile sign convention).
+    """
+    from nohands.ipopt import checked_options, require_ipopt
+    from nohands.model import build_model
+    from nohands.parameters import load_parameters
+    from nohands.simulate import Simulator
+
+    reporter = reporter or Reporter()
+    solver = solver or SolverSpec()
+    require_ipopt()
+    solver = replace(solver, options=checked_options(solver.options))
+    started = time.perf_counter()
+    timings: dict[str, float | bool] = {}
+    if isinstance(task, TaskSpec):
+        spec_task = task
+        if target_rms is not None or tracking_weight is not None:
+            spec_task = replace(spec_task, target_rms=target_rms or spec_task.target_rms,
+                                tracking_weight=tracking_weight or spec_task.tracking_weight)
+    else:
+        spec_task = make_task(task, speed=speed, duration=duration, nodes=nodes,
+                              tracking_weight=tracking_weight, target_rms=target_rms,
+                              steer_stiffness=spring)
+    if spec_task.target_rms is not None and tracking_weight is not None:
+        raise InputError("give either a target RMS or a tracking weight, not both")
+    rider_spec = parse_model(model)
+    spec = ModelSpec(rider=rider_spec, steer_torque=steer_torque,
+                     lateral_force=None if spec_task.wind is None else LateralForceSpec())
+    if not rider_spec.actuated and not steer_torque:
+        raise InputError(f"model {rider_spec.name!r} has no input to control the bicycle")
+    mark = time.perf_counter()
+    parameters = load_parameters(bicycle, rider, profile, rider_spec).with_steer_spring(
+        spec_task.steer_stiffness, spec_task.steer_damping)
+    timings["parameters_s"] = time.perf_counter() - mark
+    reporter.stage(f"model {spec.name} ({profile}), task {spec_task.name}: "
+                   f"{spec_task.duration:.3g} s, {spec_task.nodes} nodes")
+    mark = time.perf_counter()
+    built = build_model(spec)
+    timings.update(model_build_s=time.perf_counter() - mark, model_from_cache=built.from_cache)
+    values = built.values(parameters)
+    reporter.stage(f"  equations of motion: {timings['model_build_s']:.1f} s"
+                   f"{' (cached)' if built.from_cache else ''}")
+    mark = time.perf_counter()
+    with _codegen_timer(timings):
+        problem = CollocationProblem(built, values, spec_task, solver, CONVENTIONS[profile],
+                                     parameters.benchmark, reporter.iteration)
+    timings["problem_s"] = time.perf_counter() - mark
+    reporter.stage(f"  collocation problem: {timings['problem_s']:.1f} s (code generation and "
+                   f"{'compilation' if timings['compiled'] else 'cached compiled code'} "
+                   f"{timings.get('codegen_compile_s', 0.0):.1f} s)")
+    mark = time.perf_counter()
+    simulator = Simulator(built, values)
+    timings["simulator_s"] = time.perf_counter() - mark
+
+    outcomes = []
+    for strategy, seed in start_strategies(solver.guess, solver.starts, solver.seed):
+        reporter.stage(f"  solving from the {strategy} guess"
+                       f"{f' (seed {seed})' if strategy == 'random' else ''}")
+        guess = initial_guess(problem, strategy, seed, previous, simulator)
+        outcome = _with_metrics(problem, _ipopt(problem, guess, reporter))
+        outcome.update(strategy=strategy, seed=seed, tracking_weight=problem.weight)
+        reporter.stage(f"    {'converged' if outcome['converged'] else 'NOT converged'}: "
+                       f"{outcome['status_message']} ({outcome['iterations']} iterations, "
+                       f"{outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
+        outcomes.append(outcome)
+        if outcome["interrupted"]:
+            break
+    best = _best(outcomes)
+    calibration = []
+    if spec_task.target_rms is not None and not best["interrupted"]:
+        reporter.stage(f"  calibrating w_t to RMS {spec_task.target_rms:.3f} m")
+        best, calibration = _calibrate(problem, best, spec_task.target_rms, reporter)
+    free = best["free"]
+    states, inputs = problem.unpack(free)
+    metrics = _measure(problem, free)
+    metrics["energy_physical_J"] = metrics["energy_J"] * (
+        parameters.rider.torque_gain if parameters.rider else 1.0)
+    verification = _verify(problem, free, simulator, best["objective"])
+    timings["solve_s"] = sum(o["solve_s"] for o in outcomes) + sum(
+        c["solve_s"] for c in calibration[1:])
+    timings["total_s"] = time.perf_counter() - started
+    summary = {k: best[k] for k in ("status", "status_message", "converged", "objective",
+                                    "iterations", "interrupted")}
+    record = {
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "model": {"name": spec.name, **asdict(spec)}, "task": asdict(spec_task),
+        "solver": asdict(solver), "profile": profile, "bicycle": bicycle, "rider": rider,
+        "tracking_weight": problem.weight, "target_rms": spec_task.target_rms, **summary,
+        "max_constraint_violation": verification["max_constraint_violation"],
+        "metrics": metrics, "verification": verification, "timings": timings,
+        "starts": [{k: v for k, v in o.items() if k != "free"} for o in outcomes],
+        "calibration": [{k: v for k, v in c.items() if k != "free"} for c in calibration],
+        "versions": _versions(),
+    }
+    known = np.column_stack([problem.known[n] for n in built.known]) if built.known else \
+        np.zeros((problem.nodes, 0))
+    return Solution(problem.times, states, problem.state_names, inputs, problem.input_names,
+                    known, tuple(built.known), record)

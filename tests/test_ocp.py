@@ -1,0 +1,154 @@
+"""Optimal control on small node counts: every task converges, calibration reaches its
+target, every guess strategy runs, limits and bad input are reported."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from nohands.cli import main
+from nohands.config import ModelSpec, SolverSpec, parse_model
+from nohands.errors import InputError
+from nohands.model import build_model
+from nohands.ocp import Reporter, make_task, solve
+from nohands.ocp.guess import GUESSES, initial_guess
+from nohands.ocp.problem import CollocationProblem
+from nohands.parameters import load_parameters
+from nohands.simulate import Simulator
+from nohands.solution import Solution
+from nohands.units import kmh
+
+QUIET = Reporter(quiet=True)
+
+
+@pytest.mark.parametrize("task, speed, nodes, profile", [
+    ("lane-switch", 14.0, 60, "default"), ("turn", None, 50, "default"),
+    ("crosswind", 18.0, 40, "default"),
+    pytest.param("turn-no-countersteer", None, 250, "thesis-2025", marks=pytest.mark.slow)])
+def test_task_converges(data_path, task, speed, nodes, profile):
+    result = solve("single-pin", task, speed=None if speed is None else kmh(speed),
+                   nodes=nodes, profile=profile, reporter=QUIET)
+    metrics = result.metrics
+    assert result.converged, result.record["status_message"]
+    assert result.record["max_constraint_violation"] < 1e-6
+    assert result.record["verification"]["objective_mismatch"] < 1e-9
+    assert result["x"][-1] == pytest.approx(make_task(task, speed=1.0).final[0][1], abs=1e-6)
+    assert metrics["energy_J"] > 0 and metrics["rms_geometric_m"] < 0.5
+    if task == "turn-no-countersteer":
+        assert metrics["min_steer_deg"] >= -1e-6 and metrics["min_yaw_deg"] >= -1e-6
+    if task == "crosswind":
+        assert np.ptp(result["lateral_force"]) > 100.0
+        assert metrics["max_lateral_deviation_m"] > 0.05
+
+
+def test_no_countersteer_bounds_hold(data_path):
+    """The constrained turn is hard for the limited-memory solver on coarse grids; whatever it
+    returns keeps yaw and steer on the turn's side and is flagged."""
+    result = solve("single-pin", "turn-no-countersteer", nodes=50,
+                   solver=SolverSpec(max_iter=300), reporter=QUIET)
+    assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8
+    assert result.record["converged"] == (result.record["status"] in (0, 1))
+
+
+def test_calibration_reaches_the_target(data_path):
+    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, target_rms=0.15,
+                   reporter=QUIET)
+    calibration = result.record["calibration"]
+    assert result.converged and len(calibration) >= 2
+    assert abs(result.metrics["rms_m"] - 0.15) <= 0.003
+    assert result.record["tracking_weight"] < 100.0  # looser than the task's default w_t
+    assert result.record["target_rms"] == 0.15
+    assert any(abs(c["rms_m"] - 0.15) <= 0.003 and c["tracking_weight"] ==
+               result.record["tracking_weight"] for c in calibration)
+
+
+@pytest.fixture(scope="module")
+def small_problem(data_path):
+    spec = ModelSpec(rider=parse_model("single-pin"))
+    model = build_model(spec)
+    parameters = load_parameters("Browser", "Jason")
+    values = model.values(parameters)
+    task = make_task("lane-switch", speed=kmh(14.0), nodes=40)
+    problem = CollocationProblem(model, values, task, SolverSpec(max_iter=150),
+                                 geometry=parameters.benchmark)
+    return problem, Simulator(model, values)
+
+
+@pytest.mark.parametrize("strategy", GUESSES)
+def test_every_guess_strategy_runs(small_problem, strategy):
+    problem, simulator = small_problem
+    previous = None
+    if strategy == "previous":
+        first, _ = problem.opty.solve(initial_guess(problem, "path"))
+        states, inputs = problem.unpack(first)
+        previous = Solution(problem.times, states, problem.state_names, inputs,
+                            problem.input_names, np.zeros((problem.nodes, 0)), ())
+    guess = initial_guess(problem, strategy, seed=1, previous=previous, simulator=simulator)
+    assert guess.shape == (problem.opty.num_free,) and np.all(np.isfinite(guess))
+    free, info = problem.opty.solve(guess)
+    assert np.all(np.isfinite(free)) and info["status"] in range(-10, 10)
+    if strategy in ("path", "previous"):
+        assert info["status"] in (0, 1)
+
+
+def test_random_guess_is_seeded(small_problem):
+    problem, _ = small_problem
+    a, b = (initial_guess(problem, "random", seed=7) for _ in range(2))
+    assert np.array_equal(a, b) and not np.array_equal(a, initial_guess(problem, "random", 8))
+
+
+def test_iteration_limit_is_not_converged(data_path, tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["solve", "--model", "single-pin", "--speed", "14", "--nodes", "40",
+                 "--max-iter", "3", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "did not converge" in err and err.count("\n") == 1
+    record = json.loads((out / "record.json").read_text())
+    assert record["converged"] is False and record["iterations"] == 3
+    loaded = Solution.load(out)
+    assert loaded.converged is False and loaded.states.shape == (40, 18)
+    assert (out / "path.png").is_file() and (out / "torques.png").is_file()
+
+
+def test_solve_json_and_run_folder(data_path, tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["solve", "--model", "single-pin", "--task", "turn", "--nodes", "40",
+                 "--out", str(out), "--json"])
+    record = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for key in ("converged", "energy_J", "avg_torque_Nm", "rms_m", "rms_geometric_m",
+                "max_lateral_deviation_m", "tracking_weight", "iterations", "solve_s",
+                "max_constraint_violation", "min_steer_deg", "min_yaw_deg"):
+        assert key in record
+    loaded = Solution.load(out)
+    assert loaded.record["metrics"]["energy_J"] == pytest.approx(record["energy_J"])
+    assert loaded["steer"].shape == (40,) and loaded.input_names == ("seat_torque",)
+    assert loaded.record["versions"]["ipopt"].startswith("3.14")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--task", "loop"), "invalid choice: 'loop'"),
+    (("--speed", "-5"), "the speed must be positive"),
+    (("--speed", "0"), "the speed must be positive"),
+    (("--speed", "14", "--nodes", "1"), "at least 2 nodes"),
+    (("--speed", "14", "--rms", "0"), "the target RMS must be positive"),
+    (("--speed", "14", "--bound", "roll=1:-1"), "infeasible bound"),
+    (("--speed", "14", "--bound", "x=0:10"), "infeasible bounds: the final x = 30"),
+    (("--speed", "14", "--bound", "wheelie=0:1"), "unknown variable 'wheelie'"),
+    (("--speed", "14", "--rider", "none"), "needs a rider"),
+    (("--speed", "14", "--model", "rigid"), "has no input"),
+    (("--speed", "14", "--guess", "previous"), "needs a stored solution"),
+])
+def test_bad_solve_input(data_path, capsys, tmp_path, argv, message):
+    code = main(["solve", "--model", "single-pin", *argv, "--out", str(tmp_path / "r"),
+                 "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
+
+
+def test_task_needs_speed_or_duration():
+    with pytest.raises(InputError, match="needs a speed or a duration"):
+        make_task("lane-switch")
+    assert make_task("turn").duration == 5.0
+    assert make_task("lane-switch", speed=kmh(14.0)).nodes == round(50 * 30.8 / kmh(14.0))
