@@ -13,7 +13,7 @@ from nohands.errors import InputError
 from nohands.model import build_model
 from nohands.ocp import Reporter, make_task, solve
 from nohands.ocp.guess import GUESSES, initial_guess
-from nohands.ocp.problem import CollocationProblem
+from nohands.ocp.problem import CONVENTIONS, CollocationProblem
 from nohands.parameters import load_parameters
 from nohands.simulate import Simulator
 from nohands.solution import Solution
@@ -71,7 +71,7 @@ def small_problem(data_path):
     values = model.values(parameters)
     task = make_task("lane-switch", speed=kmh(14.0), nodes=40)
     problem = CollocationProblem(model, values, task, SolverSpec(max_iter=150),
-                                 geometry=parameters.benchmark)
+                                 CONVENTIONS["default"], parameters.benchmark)
     return problem, Simulator(model, values)
 
 

@@ -16,7 +16,7 @@ from nohands.config import DEFAULT_MODEL, MODEL_NAMES, PROFILES, parse_model, pa
 from nohands.errors import InputError, NohandsError
 from nohands.units import to_kmh
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "main", "reference"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -105,9 +105,67 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override a bound, SI units or degrees with 'deg' (repeatable)")
     solve.add_argument("--steer-torque", action="store_true",
                        help="add a hands-on steer torque input")
+    solve.add_argument("--shift-factor", type=float, metavar="C",
+                       help="CombiJoint lean per slide [rad/m] (default: 6.98; see fit-seat)")
     solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
+
+    sweep = sub.add_parser("sweep", help="run a study (a grid of solve cases), resumable")
+    sweep.add_argument("study", metavar="STUDY.toml", help="the study definition")
+    sweep.add_argument("--workers", type=int, default=1, help="local worker processes")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run on this Dask scheduler's workers instead")
+    sweep.add_argument("--retry-failed", action="store_true", help="retry failed cases")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    results = sub.add_parser("results", help="list and export stored cases")
+    results.add_argument("study", nargs="?", default="results", metavar="STUDY",
+                         help="a study TOML or a store folder (default: results/)")
+    results.add_argument("--where", help="SQL filter, e.g. \"status = 'converged'\" or "
+                         "\"json_extract(spec, '$.model') = 'single-pin'\"")
+    export = results.add_mutually_exclusive_group()
+    export.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    export.add_argument("--parquet", metavar="FILE", help="write the table as Parquet")
+    results.add_argument("--json", action="store_true", help="print JSON lines")
+
+    from nohands.reproduce import TARGETS
+
+    repro = sub.add_parser("reproduce", help="reproduce a thesis table or figure")
+    repro.add_argument("target", choices=TARGETS, help="what to reproduce")
+    repro.add_argument("--profile", default="thesis-2025", choices=PROFILES,
+                       help="parameter profile (default: thesis-2025)")
+    repro.add_argument("--workers", type=int, default=1, help="local worker processes")
+    repro.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler")
+    repro.add_argument("--starts", type=int, default=3,
+                       help="initial guesses per case (default: 3)")
+    repro.add_argument("--out", default="results/reproduce", help="output folder")
+    repro.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    anim = sub.add_parser("animate", help="3D animation and time-lapse of a stored run")
+    anim.add_argument("run", metavar="RUN", help="a run folder")
+    anim.add_argument("--out", help="animation file, .gif or .mp4 (default: RUN/animation.gif)")
+    anim.add_argument("--fps", type=int, default=25, help="frames per second (default: 25)")
+    anim.add_argument("--time-lapse", metavar="FILE",
+                      help="also write a time-lapse image (default: RUN/time_lapse.png)")
+
+    fit = sub.add_parser("fit-seat", help="fit the CombiJoint factor from hip markers")
+    fit.add_argument("markers", metavar="MARKERS.csv",
+                     help="columns time, left_y, left_z, right_y, right_z (m, rear frame)")
+    fit.add_argument("--json", action="store_true", help="print JSON")
     return parser
+
+
+def reference() -> str:
+    """The command-line reference (Markdown) generated from the parser."""
+    os.environ["COLUMNS"] = "100"
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    parts = ["# Command-line reference", "",
+             "Generated from the parser by `python docs/generate_cli.py`; do not edit.", "",
+             "```", parser.format_help().rstrip(), "```", ""]
+    for name, command in sub.choices.items():
+        parts += [f"## nohands {name}", "", "```", command.format_help().rstrip(), "```", ""]
+    return "\n".join(parts)
 
 
 def _cmd_setup(args) -> int:
@@ -283,6 +341,7 @@ def _cmd_solve(args) -> int:
                    rider=args.rider, target_rms=args.rms if args.task_file else None,
                    tracking_weight=args.tracking_weight if args.task_file else None,
                    solver=solver, steer_torque=args.steer_torque, previous=previous,
+                   shift_factor=args.shift_factor,
                    reporter=Reporter(quiet=args.quiet or args.json))
     label = (f"{args.speed:g}kmh" if args.speed is not None else
              f"{task.duration:g}s")
@@ -344,8 +403,73 @@ def _fmt(value) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+def _cmd_sweep(args) -> int:
+    from nohands.study import load_study, run_study
+
+    study = load_study(args.study)
+    print(f"study {study.name}: {len(study.cases)} cases, store {study.store}",
+          file=sys.stderr)
+    counts = run_study(study, workers=args.workers, scheduler=args.scheduler,
+                       retry_failed=args.retry_failed, progress=not args.quiet)
+    print(", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    return 1 if counts.get("failed") else 0
+
+
+def _cmd_results(args) -> int:
+    from nohands.results import export_table, load_rows, print_table
+
+    rows = load_rows(args.study, args.where)
+    if args.csv or args.parquet:
+        path = export_table(rows, csv_path=args.csv, parquet_path=args.parquet)
+        print(f"{len(rows)} cases written to {path}")
+    elif args.json:
+        for row in rows:
+            print(json.dumps(row))
+    else:
+        print_table(rows)
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from nohands.reproduce import reproduce
+
+    files = reproduce(args.target, args.profile, args.workers, args.scheduler, args.starts,
+                      args.out, progress=not args.quiet)
+    for path in files:
+        print(path)
+    return 0
+
+
+def _cmd_animate(args) -> int:
+    from pathlib import Path
+
+    from nohands.animate import animate, time_lapse
+    from nohands.solution import Solution
+
+    run = Solution.load(args.run)
+    out = animate(run, args.out or Path(args.run) / "animation.gif", fps=args.fps)
+    lapse = time_lapse(run, args.time_lapse or Path(args.run) / "time_lapse.png")
+    print(f"{out}\n{lapse}")
+    return 0
+
+
+def _cmd_fit_seat(args) -> int:
+    from nohands.seatfit import fit_seat, read_markers
+
+    result = fit_seat(read_markers(args.markers))
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(f"C = {result.factor:.3f} +- {result.standard_error:.3f} rad/m "
+              f"({np.rad2deg(result.factor) / 10:.2f} deg of lean per cm of slide), "
+              f"R^2 {result.r_squared:.3f}, {result.samples} samples; use it with "
+              f"--shift-factor {result.factor:.3f}")
+    return 0
+
+
 COMMANDS = {"setup": _cmd_setup, "params": _cmd_params, "stability": _cmd_stability,
-            "solve": _cmd_solve}
+            "solve": _cmd_solve, "sweep": _cmd_sweep, "results": _cmd_results,
+            "reproduce": _cmd_reproduce, "animate": _cmd_animate, "fit-seat": _cmd_fit_seat}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -149,6 +149,12 @@ class Parameters:
         """A copy with the given steer spring rate and damping."""
         return replace(self, steer_stiffness=float(stiffness), steer_damping=float(damping))
 
+    def with_rider(self, **changes) -> Parameters:
+        """A copy with rider fields changed (e.g. ``shift_factor``, ``stiffness``)."""
+        if self.rider is None:
+            raise InputError("these parameters have no rider to change")
+        return replace(self, rider=replace(self.rider, **changes))
+
     def bodies(self) -> dict[str, Segment]:
         """Every body's mass, mass centre and central inertia (benchmark frame)."""
         b = self.benchmark

@@ -58,8 +58,7 @@ class CollocationProblem:
     """
 
     def __init__(self, model, values: dict, task: TaskSpec, solver: SolverSpec,
-                 conventions: Conventions = Conventions(), geometry: dict | None = None,
-                 progress=None) -> None:
+                 conventions: Conventions, geometry: dict, progress=None) -> None:
         self.model, self.values, self.task, self.solver = model, values, task, solver
         self.conventions = conventions
         self.path = make_path(task.path)
@@ -72,7 +71,7 @@ class CollocationProblem:
                              "force")
         self.known = {name: (wind_force(task.wind, self.times) if name == "lateral_force"
                              else np.zeros(self.nodes)) for name in model.known}
-        self.geometry = geometry or {"lam": 0.35, "w": 1.0}
+        self.geometry = geometry
         self.constraints = Constraints(model, values)
         self.upright = self.constraints.upright_coordinates(self.geometry["lam"])
         self.bounds = default_bounds(task, self.state_names, self.input_names)
@@ -81,8 +80,7 @@ class CollocationProblem:
         symbols = {**model.coordinates, **model.speeds, **model.inputs}
         self.opty = Problem(
             lambda free: self.objective(free), lambda free: self.gradient(free), model.eom,
-            model.states, self.nodes,
-            self.interval,
+            model.states, self.nodes, self.interval,
             known_parameter_map=dict(sorted(values.items(), key=lambda kv: kv[0].name)),
             known_trajectory_map={model.known[n]: v for n, v in self.known.items()},
             instance_constraints=self._instance_constraints(),

@@ -30,6 +30,8 @@ __all__ = ["RMS_TOLERANCE", "Reporter", "solve"]
 
 RMS_TOLERANCE = 0.003  # m, calibration to a target RMS
 CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
+MULTIPLIERS = ("mult_g", "mult_x_L", "mult_x_U")
+COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
 MAX_CALIBRATION_SOLVES = 12
 VERIFY_HORIZON = 1.0  # s of forward simulation compared with the collocation trajectory
 
@@ -103,18 +105,28 @@ def _interruptible(problem: CollocationProblem):
         signal.signal(signal.SIGINT, previous)
 
 
-def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter) -> dict:
+def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter,
+           warm: dict | None = None) -> dict:
+    """One IPOPT run from ``guess``; with ``warm`` (a previous outcome) its multipliers are
+    reused and the barrier starts small, so the solve stays near the previous optimum."""
     problem.iterations = 0
+    problem.opty.add_option("warm_start_init_point", "yes" if warm else "no")
+    problem.opty.add_option("mu_init", WARM_MU if warm else COLD_MU)
     start = time.perf_counter()
     with _interruptible(problem):
-        free, info = problem.opty.solve(guess)
+        if warm:
+            free, info = problem.opty.solve(guess, lagrange=warm["mult_g"],
+                                            zl=warm["mult_x_L"], zu=warm["mult_x_U"])
+        else:
+            free, info = problem.opty.solve(guess)
     message = info["status_msg"]
     return {"free": free, "status": int(info["status"]),
             "status_message": message.decode() if isinstance(message, bytes) else message,
             "converged": int(info["status"]) in CONVERGED, "objective": float(info["obj_val"]),
             "iterations": int(problem.iterations),
             "solve_s": time.perf_counter() - start,
-            "interrupted": bool(problem.stop_requested)}
+            "interrupted": bool(problem.stop_requested),
+            **{key: np.asarray(info[key]) for key in MULTIPLIERS}}
 
 
 def _measure(problem: CollocationProblem, free: np.ndarray) -> dict:
@@ -156,7 +168,8 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
         nearest = min((h for h in history if h["converged"]), default=history[-1],
                       key=lambda h: abs(np.log(h["tracking_weight"] / weight)))
         problem.weight = weight
-        entry = _with_metrics(problem, _ipopt(problem, nearest["free"], reporter))
+        entry = _with_metrics(problem, _ipopt(problem, nearest["free"], reporter,
+                                              warm=nearest if nearest["converged"] else None))
         entry["tracking_weight"] = weight
         history.append(entry)
         report(entry)
@@ -241,6 +254,11 @@ def _verify(problem: CollocationProblem, free: np.ndarray, simulator, objective:
     return check
 
 
+def _public(outcome: dict) -> dict:
+    """An outcome without its arrays (for the record)."""
+    return {k: v for k, v in outcome.items() if k != "free" and k not in MULTIPLIERS}
+
+
 def _versions() -> dict[str, str]:
     import cyipopt
 
@@ -257,11 +275,12 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
           tracking_weight: float | None = None, target_rms: float | None = None,
           spring: float = 0.0, nodes: int | None = None, solver: SolverSpec | None = None,
           steer_torque: bool = False, previous: Solution | None = None,
-          reporter: Reporter | None = None) -> Solution:
+          shift_factor: float | None = None, reporter: Reporter | None = None) -> Solution:
     """Solve ``task`` (a name or a TaskSpec) for ``model`` at ``speed`` [m/s].
 
     Returns a Solution; see the module docstring. ``target_rms`` [m] calibrates the
-    tracking weight; ``spring`` is the steer spring rate [N m/rad] (profile sign convention).
+    tracking weight; ``spring`` is the steer spring rate [N m/rad] (profile sign convention);
+    ``shift_factor`` [rad/m] replaces the CombiJoint's lean-per-slide factor.
     """
     from nohands.ipopt import checked_options, require_ipopt
     from nohands.model import build_model
@@ -293,6 +312,10 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
     mark = time.perf_counter()
     parameters = load_parameters(bicycle, rider, profile, rider_spec).with_steer_spring(
         spec_task.steer_stiffness, spec_task.steer_damping)
+    if shift_factor is not None:
+        if shift_factor <= 0:
+            raise InputError(f"the shift factor must be positive, got {shift_factor:g}")
+        parameters = parameters.with_rider(shift_factor=float(shift_factor))
     timings["parameters_s"] = time.perf_counter() - mark
     reporter.stage(f"model {spec.name} ({profile}), task {spec_task.name}: "
                    f"{spec_task.duration:.3g} s, {spec_task.nodes} nodes")
@@ -347,11 +370,12 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "model": {"name": spec.name, **asdict(spec)}, "task": asdict(spec_task),
         "solver": asdict(solver), "profile": profile, "bicycle": bicycle, "rider": rider,
+        "shift_factor": parameters.rider.shift_factor,
         "tracking_weight": problem.weight, "target_rms": spec_task.target_rms, **summary,
         "max_constraint_violation": verification["max_constraint_violation"],
         "metrics": metrics, "verification": verification, "timings": timings,
-        "starts": [{k: v for k, v in o.items() if k != "free"} for o in outcomes],
-        "calibration": [{k: v for k, v in c.items() if k != "free"} for c in calibration],
+        "starts": [_public(o) for o in outcomes],
+        "calibration": [_public(c) for c in calibration],
         "versions": _versions(),
     }
     known = np.column_stack([problem.known[n] for n in built.known]) if built.known else \

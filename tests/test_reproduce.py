@@ -1,0 +1,63 @@
+"""Thesis tables side by side: relative differences, files, and the stability target."""
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from nohands.errors import InputError
+from nohands.reproduce import (
+    DURATIONS,
+    MODELS,
+    SPRINGS,
+    SPRUNG_LANE_SWITCH,
+    TABLE_3_1,
+    _lane_table,
+    _sprung_lane_table,
+    reproduce,
+)
+
+
+def fake_row(metrics, status="converged"):
+    return {"status": status, "metrics": metrics, "run": None}
+
+
+def test_lane_table_side_by_side(tmp_path):
+    rows = {(m, "lane-switch", v, 0.0): fake_row({"energy_J": 1.1 * e})
+            for m in MODELS for v, e in zip(DURATIONS, TABLE_3_1[m], strict=True) if e}
+    rows[("single-pin", "lane-switch", 8.0, 0.0)] = fake_row({"energy_J": 99.0},
+                                                             "not-converged")
+    files = _lane_table(rows, tmp_path, "table-3.1")
+    assert {f.name for f in files} == {"table.md", "table.csv", "figure.png"}
+    table = list(csv.reader((tmp_path / "table.csv").open()))
+    header, body = table[0], {r[0]: r for r in table[1:]}
+    pin = body["single-pin"]
+    assert pin[header.index("8 km/h")] == ""  # not converged: not reported as ours
+    col = header.index("14 km/h")
+    assert float(pin[col]) == pytest.approx(1.1 * 6.16)
+    assert float(pin[col + 1]) == 6.16 and float(pin[col + 2]) == pytest.approx(0.1)
+    assert body["single-torso"][header.index("12 km/h") + 1] == ""  # no thesis value
+    assert "+10%" in (tmp_path / "table.md").read_text()
+
+
+def test_spring_fit_minimum(tmp_path):
+    """A parabola with its minimum at k = -1 is found by the quadratic fit."""
+    rows = {("triple-combi", "lane-switch", 15.0, k): fake_row(
+        {"energy_J": 0.2 + 0.05 * (k + 1.0) ** 2, "rms_m": 0.2}) for k in SPRINGS}
+    _sprung_lane_table(rows, tmp_path, "sprung-lane-switch")
+    text = (tmp_path / "table.md").read_text()
+    assert "minimum at k = -1.00" in text
+    assert len(SPRINGS) == len(SPRUNG_LANE_SWITCH) == 14
+
+
+def test_stability_target(data_path, tmp_path):
+    files = reproduce("stability", profile="default", out=tmp_path)
+    table = list(csv.reader(files[1].open()))
+    weave, capsize = (float(r[1]) for r in table[1:])
+    assert weave == pytest.approx(5.15, abs=0.05) and capsize == pytest.approx(7.70, abs=0.05)
+    assert files[-1].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_unknown_target():
+    with pytest.raises(InputError, match="unknown target"):
+        reproduce("table-9.9")
