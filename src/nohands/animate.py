@@ -117,12 +117,9 @@ def _draw(ax, scene: Scene, k: int, alpha: float = 1.0, color: str = "k") -> Non
 
 
 def _ground(ax, scene: Scene) -> None:
-    from nohands.config import PathSpec
-    from nohands.ocp.paths import make_path
+    from nohands.ocp.paths import path_of_record
 
-    path_spec = dict(scene.record["task"]["path"])
-    path_spec["points"] = tuple(map(tuple, path_spec["points"]))
-    target = make_path(PathSpec(**path_spec)).sample(300)
+    target = path_of_record(scene.record["task"]).sample(300)
     ax.plot(target[:, 0], target[:, 1], 0.0, "k--", lw=0.8)
 
 

@@ -12,7 +12,14 @@ import sys
 
 import numpy as np
 
-from nohands.config import DEFAULT_MODEL, MODEL_NAMES, PROFILES, parse_model, parse_speeds
+from nohands.config import (
+    BACKENDS,
+    DEFAULT_MODEL,
+    MODEL_NAMES,
+    PROFILES,
+    parse_model,
+    parse_speeds,
+)
 from nohands.errors import InputError, NohandsError
 from nohands.units import to_kmh
 
@@ -98,6 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--previous", metavar="RUN", help="run folder for --guess previous")
     solve.add_argument("--method", default="backward-euler",
                        choices=("backward-euler", "midpoint"), help="collocation method")
+    solve.add_argument("--backend", default="exact", choices=BACKENDS,
+                       help="exact: exact Hessian, compiled with CasADi (default); opty: "
+                       "opty with a limited-memory Hessian")
     solve.add_argument("--max-iter", type=int, default=3000, help="IPOPT iteration limit")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
                        help="an IPOPT option (repeatable)")
@@ -333,7 +343,7 @@ def _cmd_solve(args) -> int:
     if args.task_file and args.bound:
         merged = {n: (lo, hi) for n, lo, hi in task.bounds} | _bounds(args.bound)
         task = replace(task, bounds=tuple((n, lo, hi) for n, (lo, hi) in merged.items()))
-    solver = SolverSpec(method=args.method, max_iter=args.max_iter,
+    solver = SolverSpec(method=args.method, backend=args.backend, max_iter=args.max_iter,
                         options=_ipopt_options(args.ipopt), guess=args.guess,
                         starts=args.starts, seed=args.seed)
     previous = Solution.load(args.previous) if args.previous else None

@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 
 from nohands.errors import InputError
 
-__all__ = ["DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES", "LateralForceSpec",
-           "ModelSpec", "PathSpec", "RiderSpec", "SolverSpec", "TaskSpec", "WindSpec",
-           "parse_model", "parse_speeds"]
+__all__ = ["BACKENDS", "DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES",
+           "LateralForceSpec", "ModelSpec", "PathSpec", "RiderSpec", "SolverSpec", "TaskSpec",
+           "WindSpec", "parse_model", "parse_speeds"]
 
 PROFILES = ("default", "thesis-2025")
 
@@ -150,6 +150,7 @@ def parse_speeds(text: str) -> tuple[float, float, int]:
 PATH_KINDS = ("lane-switch", "turn", "straight", "y-of-x", "polyline")
 WIND_KINDS = ("thesis", "constant", "expression")
 METHODS = ("backward-euler", "midpoint")
+BACKENDS = ("exact", "opty")  # exact Hessian (CasADi-compiled), opty with L-BFGS
 
 
 def _positive(name: str, value: float) -> None:
@@ -250,9 +251,11 @@ class TaskSpec:
 
 @dataclass(frozen=True)
 class SolverSpec:
-    """How to solve: collocation ``method``, IPOPT settings, initial guess(es)."""
+    """How to solve: collocation ``method``, ``backend`` (see ``BACKENDS``), IPOPT settings,
+    initial guess(es)."""
 
     method: str = "backward-euler"
+    backend: str = "exact"
     max_iter: int = 3000
     tol: float = 1e-8
     options: tuple[tuple[str, object], ...] = ()
@@ -264,6 +267,9 @@ class SolverSpec:
         if self.method not in METHODS:
             raise InputError(f"unknown collocation method {self.method!r}; choose one of "
                              f"{', '.join(METHODS)}")
+        if self.backend not in BACKENDS:
+            raise InputError(f"unknown backend {self.backend!r}; choose one of "
+                             f"{', '.join(BACKENDS)}")
         if self.starts < 1:
             raise InputError(f"--starts must be at least 1, got {self.starts}")
         if self.max_iter < 1:

@@ -57,22 +57,35 @@ def plot_stability(result, path: str | Path) -> Path:
     return _save(fig, path)
 
 
+def _time_series(folder: Path, filename: str, title: str, ylabel: str, times,
+                 series: list[tuple[np.ndarray, str]], extra=None) -> Path:
+    """A figure of named time series (``extra(ax)`` may add to it)."""
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for values, label in series:
+        ax.plot(times, values, label=label)
+    if extra is not None:
+        extra(ax)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    if series:
+        ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    return _save(fig, folder / filename)
+
+
 def plot_run(solution, folder: str | Path) -> list[Path]:
     """Figures of a solved run: path against target, bicycle angles, rider angles and seat
     shift, joint torques, cumulative energy and (if present) the lateral force."""
-    from nohands.config import PathSpec
     from nohands.metrics import JOINT_RATES
-    from nohands.ocp.paths import make_path
+    from nohands.ocp.paths import path_of_record
 
     folder = Path(folder)
-    t = solution.times
-    record = solution.record
-    written = []
+    t, record = solution.times, solution.record
+    metrics = record.get("metrics", {})
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    path = make_path(PathSpec(**{**record["task"]["path"], "points": tuple(
-        map(tuple, record["task"]["path"]["points"]))}))
-    target = path.sample(400)
+    target = path_of_record(record["task"]).sample(400)
     ax.plot(target[:, 0], target[:, 1], "k--", lw=1, label="path")
     ax.plot(solution["x"], solution["y"], color="C0", lw=1.6, label="rear contact")
     ax.set_xlabel("x [m]")
@@ -80,66 +93,39 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    metrics = record.get("metrics", {})
     ax.set_title(f"{record['model']['name']}, {record['task']['name']}: RMS "
                  f"{metrics.get('rms_m', float('nan')):.3f} m, energy "
                  f"{metrics.get('energy_J', float('nan')):.2f} J", fontsize=10)
-    written.append(_save(fig, folder / "path.png"))
+    written = [_save(fig, folder / "path.png")]
 
-    def angles(names, filename, title, extra=None):
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        for name in names:
-            if name in solution.state_names:
-                ax.plot(t, np.rad2deg(solution[name]), label=name.replace("_", " "))
-        if extra is not None:
-            extra(ax)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("angle [deg]")
-        ax.set_title(title, fontsize=10)
-        ax.legend(fontsize=8, loc="best")
-        ax.grid(alpha=0.3)
-        written.append(_save(fig, folder / filename))
-
-    angles(("roll", "steer", "yaw"), "bicycle.png", "Bicycle")
+    def degrees(names):
+        return [(np.rad2deg(solution[n]), n.replace("_", " ")) for n in names
+                if n in solution.state_names]
 
     def shift(ax):
         if "seat_shift" in solution.state_names:
             right = ax.twinx()
             right.plot(t, 100 * solution["seat_shift"], color="C5", ls="--",
-                       label="seat shift [cm]")
+                       label="seat shift")
             right.set_ylabel("seat shift [cm]")
             right.legend(fontsize=8, loc="lower right")
 
-    angles(("seat_lean", "torso_lean", "neck_lean"), "rider.png", "Rider", shift)
-
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    for name in solution.input_names:
-        ax.plot(t, solution[name], label=name.replace("_", " "))
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("torque [N m]")
-    ax.set_title("Inputs", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    written.append(_save(fig, folder / "torques.png"))
-
-    fig, ax = plt.subplots(figsize=(8, 3.5))
     step = np.concatenate([[0.0], np.diff(t)])
-    for name in solution.input_names:
-        power = np.abs(solution[name] * solution[JOINT_RATES[name]])
-        ax.plot(t, np.cumsum(power * step), label=name.replace("_", " "))
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("energy [J]")
-    ax.set_title("Cumulative energy (|torque x joint rate|)", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    written.append(_save(fig, folder / "energy.png"))
-
+    inputs = [(n, n.replace("_", " ")) for n in solution.input_names]
+    written += [
+        _time_series(folder, "bicycle.png", "Bicycle", "angle [deg]", t,
+                     degrees(("roll", "steer", "yaw"))),
+        _time_series(folder, "rider.png", "Rider", "angle [deg]", t,
+                     degrees(("seat_lean", "torso_lean", "neck_lean")), shift),
+        _time_series(folder, "torques.png", "Inputs", "torque [N m]", t,
+                     [(solution[n], label) for n, label in inputs]),
+        _time_series(folder, "energy.png", "Cumulative energy (|torque x joint rate|)",
+                     "energy [J]", t,
+                     [(np.cumsum(np.abs(solution[n] * solution[JOINT_RATES[n]]) * step),
+                       label) for n, label in inputs]),
+    ]
     if "lateral_force" in solution.known_names:
-        fig, ax = plt.subplots(figsize=(8, 3))
-        ax.plot(t, solution["lateral_force"], color="C3")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("lateral force [N]")
-        ax.set_title("Lateral force (crosswind)", fontsize=10)
-        ax.grid(alpha=0.3)
-        written.append(_save(fig, folder / "wind.png"))
+        written.append(_time_series(folder, "wind.png", "Lateral force (crosswind)",
+                                    "lateral force [N]", t,
+                                    [(solution["lateral_force"], "lateral force")]))
     return written

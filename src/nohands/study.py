@@ -16,8 +16,8 @@ cases and per-case overrides::
     duration = 7.8
 
 Case keys: model, task, speed (km/h), duration (s), nodes, profile, spring (N m/rad), rms (m),
-tracking_weight, guess, starts, seed, method, max_iter, bicycle, rider, shift_factor
-(rad/m).
+tracking_weight, guess, starts, seed, method, backend, max_iter, bicycle, rider,
+shift_factor (rad/m).
 """
 from __future__ import annotations
 
@@ -41,8 +41,8 @@ CASE_DEFAULTS = {
     "model": "double-combi", "task": "lane-switch", "speed": None, "duration": None,
     "nodes": None, "profile": "default", "spring": 0.0, "rms": None,
     "tracking_weight": None, "guess": "path", "starts": 1, "seed": 0,
-    "method": "backward-euler", "max_iter": 3000, "bicycle": "Browser", "rider": "Jason",
-    "shift_factor": None,
+    "method": "backward-euler", "backend": "exact", "max_iter": 3000, "bicycle": "Browser",
+    "rider": "Jason", "shift_factor": None,
 }
 CASE_KEYS = tuple(CASE_DEFAULTS)
 
@@ -122,7 +122,8 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
     if not store.claim(cid, retry_failed):
         return {"id": cid, "status": "skipped"}
     try:
-        solver = SolverSpec(method=case["method"], max_iter=case["max_iter"],
+        solver = SolverSpec(method=case["method"], backend=case["backend"],
+                            max_iter=case["max_iter"],
                             guess=case["guess"], starts=case["starts"], seed=case["seed"])
         result = solve(case["model"], case["task"],
                        speed=None if case["speed"] is None else kmh(case["speed"]),

@@ -20,7 +20,7 @@ from scipy.interpolate import CubicSpline
 
 from nohands.config import PathSpec
 
-__all__ = ["Path", "make_path"]
+__all__ = ["Path", "make_path", "path_of_record"]
 
 SAMPLES = 4001
 
@@ -33,6 +33,10 @@ class Path(ABC):
     @abstractmethod
     def residual(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
         """Tracking residual ``e`` and its partial derivatives ``(e, de/dx, de/dy)``."""
+
+    @abstractmethod
+    def residual_hessian(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Second partial derivatives of the residual ``(e_xx, e_xy, e_yy)``."""
 
     @abstractmethod
     def sample(self, n: int) -> np.ndarray:
@@ -94,9 +98,17 @@ class _YOfX(Path):
     def slope(self, x: np.ndarray) -> np.ndarray:
         """dy/dx of the path at x."""
 
+    @abstractmethod
+    def bend(self, x: np.ndarray) -> np.ndarray:
+        """d2y/dx2 of the path at x."""
+
     def residual(self, x, y):
         x = np.asarray(x, dtype=float)
         return np.asarray(y) - self.y(x), -self.slope(x), np.ones_like(x)
+
+    def residual_hessian(self, x, y):
+        zero = np.zeros_like(np.asarray(x, dtype=float))
+        return -self.bend(x), zero, zero
 
     def sample(self, n):
         fine = np.linspace(0.0, self.x_end, SAMPLES)
@@ -137,6 +149,12 @@ class LaneSwitch(_YOfX):
         rate = a * np.pi / (2 * s) * np.sin(phase)
         return np.where(up, rate, np.where(down, -rate, 0.0))
 
+    def bend(self, x):
+        x = np.asarray(x, dtype=float)
+        s, a, phase, up, _top, down = self._parts(x)
+        rate = a * np.pi**2 / (2 * s**2) * np.cos(phase)
+        return np.where(up, rate, np.where(down, -rate, 0.0))
+
 
 class Straight(_YOfX):
     """y = 0 over ``length``."""
@@ -145,6 +163,9 @@ class Straight(_YOfX):
         return np.zeros_like(np.asarray(x, dtype=float))
 
     def slope(self, x):
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+    def bend(self, x):
         return np.zeros_like(np.asarray(x, dtype=float))
 
 
@@ -161,6 +182,9 @@ class Sampled(_YOfX):
 
     def slope(self, x):
         return np.where((x >= 0) & (x <= self.x_end), self._spline(x, 1), 0.0)
+
+    def bend(self, x):
+        return np.where((x >= 0) & (x <= self.x_end), self._spline(x, 2), 0.0)
 
 
 class Turn(Path):
@@ -187,6 +211,14 @@ class Turn(Path):
         de_dy = np.where(before, 1.0, np.where(after, 0.0, -dy / safe))
         return e, de_dx, de_dy
 
+    def residual_hessian(self, x, y):
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        dx, dy = x - self.s, y - self.r
+        rho3 = np.maximum(np.hypot(dx, dy), 1e-12)**3
+        arc = (x >= self.s) & (y < self.r)
+        return (np.where(arc, -dy**2 / rho3, 0.0), np.where(arc, dx * dy / rho3, 0.0),
+                np.where(arc, -dx**2 / rho3, 0.0))
+
     def sample(self, n):
         s, r = self.s, self.r
         total = 2 * s + np.pi * r / 2
@@ -211,9 +243,16 @@ class Polyline(Path):
         self.points = np.asarray(points, dtype=float)
 
     def residual(self, x, y):
-        distance, sign, gx, gy = _polyline_distance(self.points, np.asarray(x),
-                                                    np.asarray(y))
+        distance, sign, gx, gy, _ = _polyline_distance(self.points, np.asarray(x),
+                                                       np.asarray(y))
         return sign * distance, sign * gx, sign * gy
+
+    def residual_hessian(self, x, y):
+        """Zero beside a segment; (I - g g^T) / d (signed) where a vertex is nearest."""
+        distance, sign, gx, gy, vertex = _polyline_distance(self.points, np.asarray(x),
+                                                            np.asarray(y))
+        scale = np.where(vertex, sign / np.maximum(distance, 1e-12), 0.0)
+        return scale * (1 - gx**2), -scale * gx * gy, scale * (1 - gy**2)
 
     def sample(self, n):
         seg = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
@@ -224,8 +263,8 @@ class Polyline(Path):
 
 
 def _polyline_distance(points: np.ndarray, x: np.ndarray, y: np.ndarray):
-    """Distance to a polyline, the side (+1 left of travel, -1 right) and the distance's
-    gradient, for each (x, y)."""
+    """Distance to a polyline, the side (+1 left of travel, -1 right), the distance's
+    gradient and whether a vertex (not a segment's interior) is nearest, for each (x, y)."""
     p = np.stack([np.ravel(x), np.ravel(y)], axis=1).astype(float)
     a, b = points[:-1], points[1:]
     ab = b - a
@@ -236,6 +275,7 @@ def _polyline_distance(points: np.ndarray, x: np.ndarray, y: np.ndarray):
     dist2 = np.sum(offset**2, axis=-1)
     k = np.argmin(dist2, axis=1)
     rows = np.arange(len(p))
+    vertex = (t[rows, k] <= 0.0) | (t[rows, k] >= 1.0)
     off = offset[rows, k]
     distance = np.sqrt(dist2[rows, k])
     cross = ab[k, 0] * off[:, 1] - ab[k, 1] * off[:, 0]
@@ -246,7 +286,14 @@ def _polyline_distance(points: np.ndarray, x: np.ndarray, y: np.ndarray):
                     * sign[:, None])
     shape = np.shape(x)
     return (distance.reshape(shape), sign.reshape(shape), grad[:, 0].reshape(shape),
-            grad[:, 1].reshape(shape))
+            grad[:, 1].reshape(shape), vertex.reshape(shape))
+
+
+def path_of_record(task: dict) -> Path:
+    """Geometry of the path of a task as stored in a run record."""
+    spec = dict(task["path"])
+    spec["points"] = tuple(map(tuple, spec["points"]))
+    return make_path(PathSpec(**spec))
 
 
 def make_path(spec: PathSpec) -> Path:

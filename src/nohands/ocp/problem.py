@@ -16,11 +16,16 @@ End of the motion: the task's final states and zero rider lean angles; speeds ar
 """
 from __future__ import annotations
 
+import contextlib
+import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import sympy as sm
 from opty import Problem
+from scipy import sparse
+from sympy.core.function import AppliedUndef
 from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.config import SolverSpec, TaskSpec
@@ -33,6 +38,12 @@ from nohands.upright import Constraints
 __all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]
 
 RIDER_STATES = ("seat_lean", "seat_shift", "torso_lean", "neck_lean")
+# With the exact Hessian, IPOPT's inertia-free curvature test (Chiang and Zavala 2016)
+# avoids the regularisation of nearly every step that the inertia test causes on these
+# problems (e.g. Single-Pin lane switch, default profile: 36 instead of 785 iterations).
+BACKEND_OPTIONS = {"opty": (("hessian_approximation", "limited-memory"),),
+                   "exact": (("hessian_approximation", "exact"),
+                             ("neg_curv_test_tol", 1e-10))}
 THESIS_INITIAL_ZERO = ("x", "y", "yaw", "roll", "rear_wheel", "steer", "front_wheel",
                        "y_rate", "yaw_rate", "roll_rate", "steer_rate")
 
@@ -77,26 +88,45 @@ class CollocationProblem:
         self.bounds = default_bounds(task, self.state_names, self.input_names)
         self.weight = task.tracking_weight
         self._check_feasible()
-        symbols = {**model.coordinates, **model.speeds, **model.inputs}
-        self.opty = Problem(
-            lambda free: self.objective(free), lambda free: self.gradient(free), model.eom,
-            model.states, self.nodes, self.interval,
-            known_parameter_map=dict(sorted(values.items(), key=lambda kv: kv[0].name)),
-            known_trajectory_map={model.known[n]: v for n, v in self.known.items()},
-            instance_constraints=self._instance_constraints(),
-            bounds={symbols[n]: b for n, b in self.bounds.items()},
-            integration_method=solver.method.replace("-", " "),
-            tmp_dir=str(cache_dir("opty")))
         self.progress, self.stop_requested, self.iterations = progress, False, 0
+        self.codegen: dict[str, float | bool] = {}
+        if solver.backend == "opty":
+            self.nlp = self._opty_problem()
+        else:
+            from nohands.ocp.exact import ExactNLP, interval_functions
+
+            self._input_order = list(range(len(self.input_names)))
+            functions = interval_functions(model, solver.method)
+            self.codegen = {"codegen_compile_s": functions.compile_s,
+                            "compiled": functions.compiled}
+            self.nlp = ExactNLP(self, functions)
+        options = [("max_iter", solver.max_iter), ("tol", solver.tol),
+                   ("linear_solver", "mumps"), ("print_level", 0), ("sb", "yes"),
+                   *BACKEND_OPTIONS[solver.backend], *solver.options]
+        for key, value in options:
+            self.nlp.add_option(key, value)
+        self.hessian = str(dict(options)["hessian_approximation"])
+
+    def _opty_problem(self):
+        """opty's Problem (code generated and compiled by opty, timed in ``codegen``)."""
+        model = self.model
+        symbols = {**model.coordinates, **model.speeds, **model.inputs}
+        with _opty_codegen_timer(self.codegen):
+            nlp = Problem(
+                lambda free: self.objective(free), lambda free: self.gradient(free),
+                model.eom, model.states, self.nodes, self.interval,
+                known_parameter_map=dict(sorted(self.values.items(),
+                                                key=lambda kv: kv[0].name)),
+                known_trajectory_map={model.known[n]: v for n, v in self.known.items()},
+                instance_constraints=self._instance_constraints(),
+                bounds={symbols[n]: b for n, b in self.bounds.items()},
+                integration_method=self.solver.method.replace("-", " "),
+                tmp_dir=str(cache_dir("opty")))
         # cyipopt's slot for the intermediate callback (opty's Problem cannot be subclassed)
-        self.opty._Problem__intermediate = self._intermediate
-        order = [str(s) for s in self.opty.collocator.unknown_input_trajectories]
+        nlp._Problem__intermediate = self._intermediate
+        order = [str(s) for s in nlp.collocator.unknown_input_trajectories]
         self._input_order = [self.input_names.index(_name_of(model.inputs, s)) for s in order]
-        for key, value in (("max_iter", solver.max_iter), ("tol", solver.tol),
-                           ("linear_solver", "mumps"), ("print_level", 0), ("sb", "yes"),
-                           ("hessian_approximation", "limited-memory"),
-                           *solver.options):
-            self.opty.add_option(key, value)
+        return nlp
 
     def _intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, *args) -> bool:
         """IPOPT's per-iteration callback: report, count, and stop when asked to."""
@@ -151,6 +181,26 @@ class CollocationProblem:
         grad[len(self.state_names) * nodes:] = 2 * self.interval * (1.0 - w) * inputs
         return grad
 
+    def objective_hessian_structure(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower-triangle (row, column) entries of the objective's Hessian."""
+        nodes, k = self.nodes, np.arange(self.nodes)
+        ix, iy = (self.state_names.index(n) * nodes + k for n in ("x", "y"))
+        inputs = len(self.state_names) * nodes + np.arange(len(self.input_names) * nodes)
+        lower, upper = np.maximum(ix, iy), np.minimum(ix, iy)
+        return (np.concatenate([ix, lower, iy, inputs]),
+                np.concatenate([ix, upper, iy, inputs]))
+
+    def objective_hessian_values(self, free: np.ndarray) -> np.ndarray:
+        """Values for ``objective_hessian_structure``."""
+        x, y, inputs = self._split(free)
+        e, ex, ey = self.path.residual(x, y)
+        exx, exy, eyy = self.path.residual_hessian(x, y)
+        scale = 2 * self.interval * self.tracking_share
+        return np.concatenate([scale * (ex * ex + e * exx), scale * (ex * ey + e * exy),
+                               scale * (ey * ey + e * eyy),
+                               np.full(inputs.size,
+                                       2 * self.interval * (1.0 - self.tracking_share))])
+
     # --- constraints ----------------------------------------------------------------------
     def initial_state(self) -> dict[str, float]:
         """Fixed values at the start (the thesis' list; for default also the pitch)."""
@@ -190,6 +240,39 @@ class CollocationProblem:
         cons += [states[n].replace(t, end) - v for n, v in self.final_state().items()]
         return tuple(cons)
 
+    def linear_instance_constraints(self) -> tuple[sparse.csr_matrix, np.ndarray]:
+        """The instance constraints as ``rows @ free = values`` (each is linear in values of
+        states at nodes)."""
+        index = {s: i for i, s in enumerate(self.model.states)}
+        entries, values = [], []
+        for row, expression in enumerate(self._instance_constraints()):
+            atoms = sorted(expression.atoms(AppliedUndef), key=str)
+            dummies = sm.symbols(f"a:{len(atoms)}")
+            linear = expression.xreplace(dict(zip(atoms, dummies, strict=True)))
+            for atom, dummy in zip(atoms, dummies, strict=True):
+                node = round(float(atom.args[0]) / self.interval)
+                column = index[atom.func(dynamicsymbols._t)] * self.nodes + node
+                entries.append((row, column, float(linear.diff(dummy))))
+            values.append(-float(linear.subs(dict.fromkeys(dummies, 0))))
+        rows, cols, coefficients = zip(*entries, strict=True)
+        shape = (len(values), self.nlp_size)
+        return (sparse.csr_matrix((coefficients, (rows, cols)), shape=shape),
+                np.array(values))
+
+    @property
+    def nlp_size(self) -> int:
+        """Length of the free vector."""
+        return self.nodes * (len(self.state_names) + len(self.input_names))
+
+    def bound_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bound of every free variable (``+-1e20``: none)."""
+        lower, upper = np.full(self.nlp_size, -1e20), np.full(self.nlp_size, 1e20)
+        names = [*self.state_names, *(self.input_names[i] for i in self._input_order)]
+        for name, (low, high) in self.bounds.items():
+            block = slice(names.index(name) * self.nodes, (names.index(name) + 1) * self.nodes)
+            lower[block], upper[block] = low, high
+        return lower, upper
+
     def _check_feasible(self) -> None:
         for when, fixed in (("initial", self.initial_state()), ("final", self.final_state())):
             for name, value in fixed.items():
@@ -203,12 +286,46 @@ class CollocationProblem:
 
     def max_violation(self, free: np.ndarray) -> float:
         """Largest absolute violation of the collocation and instance constraints."""
-        return float(np.max(np.abs(self.opty.con(free))))
+        return float(np.max(np.abs(self.nlp.constraints(free))))
 
     def bound_violation(self, free: np.ndarray) -> float:
         """Largest violation of the variable bounds (0 inside)."""
-        lower, upper = self.opty.lower_bound, self.opty.upper_bound
+        lower, upper = self.nlp.lower_bound, self.nlp.upper_bound
         return float(max(np.max(lower - free, initial=0.0), np.max(free - upper, initial=0.0)))
+
+
+@contextlib.contextmanager
+def _opty_codegen_timer(timings: dict):
+    """Time opty's code generation and compilation (or cache load) and note which."""
+    from opty import direct_collocation
+
+    original = direct_collocation.ufuncify_matrix
+    messages: list[str] = []
+
+    class _Collect(logging.Handler):
+        def emit(self, record):
+            messages.append(record.getMessage())
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            timings["codegen_compile_s"] = (timings.get("codegen_compile_s", 0.0) +
+                                            time.perf_counter() - start)
+
+    logger = logging.getLogger("opty.utils")
+    handler, level = _Collect(), logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    direct_collocation.ufuncify_matrix = timed
+    try:
+        yield
+    finally:
+        direct_collocation.ufuncify_matrix = original
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+        timings["compiled"] = any("Compiling" in m for m in messages)
 
 
 def _name_of(mapping: dict, symbol) -> str:

@@ -8,7 +8,6 @@ outcome of every start. A solve that did not converge is returned too, flagged
 from __future__ import annotations
 
 import contextlib
-import logging
 import signal
 import sys
 import time
@@ -32,6 +31,7 @@ RMS_TOLERANCE = 0.003  # m, calibration to a target RMS
 CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
 MULTIPLIERS = ("mult_g", "mult_x_L", "mult_x_U")
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
+EXACT_MAX_ITER = 300  # an exact-Hessian solve that needs more has lost its way
 MAX_CALIBRATION_SOLVES = 12
 VERIFY_HORIZON = 1.0  # s of forward simulation compared with the collocation trajectory
 
@@ -55,40 +55,6 @@ class Reporter:
 
 
 @contextlib.contextmanager
-def _codegen_timer(timings: dict):
-    """Time opty's code generation and compilation (or cache load) and note which."""
-    from opty import direct_collocation
-
-    original = direct_collocation.ufuncify_matrix
-    messages: list[str] = []
-
-    class _Collect(logging.Handler):
-        def emit(self, record):
-            messages.append(record.getMessage())
-
-    def timed(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return original(*args, **kwargs)
-        finally:
-            timings["codegen_compile_s"] = (timings.get("codegen_compile_s", 0.0) +
-                                            time.perf_counter() - start)
-
-    logger = logging.getLogger("opty.utils")
-    handler, level = _Collect(), logger.level
-    logger.addHandler(handler)
-    logger.setLevel(logging.INFO)
-    direct_collocation.ufuncify_matrix = timed
-    try:
-        yield
-    finally:
-        direct_collocation.ufuncify_matrix = original
-        logger.removeHandler(handler)
-        logger.setLevel(level)
-        timings["compiled"] = any("Compiling" in m for m in messages)
-
-
-@contextlib.contextmanager
 def _interruptible(problem: CollocationProblem):
     """Ctrl-C asks IPOPT to stop at the next iteration instead of killing the process."""
     def request_stop(signum, frame):
@@ -105,28 +71,48 @@ def _interruptible(problem: CollocationProblem):
         signal.signal(signal.SIGINT, previous)
 
 
-def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter,
-           warm: dict | None = None) -> dict:
-    """One IPOPT run from ``guess``; with ``warm`` (a previous outcome) its multipliers are
-    reused and the barrier starts small, so the solve stays near the previous optimum."""
+def _ipopt_run(problem: CollocationProblem, guess: np.ndarray, warm: dict | None,
+               hessian: str) -> dict:
+    """One IPOPT run from ``guess`` with the given Hessian (``exact``/``limited-memory``)."""
     problem.iterations = 0
-    problem.opty.add_option("warm_start_init_point", "yes" if warm else "no")
-    problem.opty.add_option("mu_init", WARM_MU if warm else COLD_MU)
+    problem.nlp.add_option("hessian_approximation", hessian)
+    problem.nlp.add_option("max_iter", min(problem.solver.max_iter, EXACT_MAX_ITER)
+                           if hessian == "exact" else problem.solver.max_iter)
+    problem.nlp.add_option("warm_start_init_point", "yes" if warm else "no")
+    problem.nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
     start = time.perf_counter()
     with _interruptible(problem):
         if warm:
-            free, info = problem.opty.solve(guess, lagrange=warm["mult_g"],
-                                            zl=warm["mult_x_L"], zu=warm["mult_x_U"])
+            free, info = problem.nlp.solve(guess, lagrange=warm["mult_g"],
+                                           zl=warm["mult_x_L"], zu=warm["mult_x_U"])
         else:
-            free, info = problem.opty.solve(guess)
+            free, info = problem.nlp.solve(guess)
     message = info["status_msg"]
     return {"free": free, "status": int(info["status"]),
             "status_message": message.decode() if isinstance(message, bytes) else message,
             "converged": int(info["status"]) in CONVERGED, "objective": float(info["obj_val"]),
-            "iterations": int(problem.iterations),
+            "iterations": int(problem.iterations), "hessian": hessian,
             "solve_s": time.perf_counter() - start,
             "interrupted": bool(problem.stop_requested),
             **{key: np.asarray(info[key]) for key in MULTIPLIERS}}
+
+
+def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter,
+           warm: dict | None = None) -> dict:
+    """IPOPT from ``guess``; with ``warm`` (a previous outcome) its multipliers are reused
+    and the barrier starts small, so the solve stays near the previous optimum. When the
+    exact Hessian does not converge, the same NLP is solved again from ``guess`` with the
+    limited-memory Hessian (the failed attempt is kept in ``exact_attempt``)."""
+    outcome = _ipopt_run(problem, guess, warm, problem.hessian)
+    if problem.hessian != "exact" or outcome["converged"] or outcome["interrupted"]:
+        return outcome
+    reporter.stage(f"    exact Hessian: {outcome['status_message']} ({outcome['iterations']} "
+                   "iterations); again with the limited-memory Hessian")
+    retry = _ipopt_run(problem, guess, warm, "limited-memory")
+    retry["exact_attempt"] = {k: outcome[k] for k in ("status", "status_message",
+                                                      "iterations", "solve_s", "objective")}
+    retry["solve_s"] += outcome["solve_s"]
+    return retry
 
 
 def _measure(problem: CollocationProblem, free: np.ndarray) -> dict:
@@ -262,7 +248,7 @@ def _public(outcome: dict) -> dict:
 def _versions() -> dict[str, str]:
     import cyipopt
 
-    names = ("nohands", "sympy", "symbrim", "opty", "cyipopt-wheels", "numpy", "scipy",
+    names = ("nohands", "sympy", "symbrim", "opty", "casadi", "cyipopt-wheels", "numpy", "scipy",
              "bicycleparameters", "yeadon")
     found = {name: version(name) for name in names}
     found["ipopt"] = ".".join(map(str, cyipopt.IPOPT_VERSION))
@@ -326,22 +312,28 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
     reporter.stage(f"  equations of motion: {timings['model_build_s']:.1f} s"
                    f"{' (cached)' if built.from_cache else ''}")
     mark = time.perf_counter()
-    with _codegen_timer(timings):
-        problem = CollocationProblem(built, values, spec_task, solver, CONVENTIONS[profile],
-                                     parameters.benchmark, reporter.iteration)
-    timings["problem_s"] = time.perf_counter() - mark
+    problem = CollocationProblem(built, values, spec_task, solver, CONVENTIONS[profile],
+                                 parameters.benchmark, reporter.iteration)
+    timings.update(problem.codegen, problem_s=time.perf_counter() - mark)
     reporter.stage(f"  collocation problem: {timings['problem_s']:.1f} s (code generation and "
                    f"{'compilation' if timings['compiled'] else 'cached compiled code'} "
                    f"{timings.get('codegen_compile_s', 0.0):.1f} s)")
-    mark = time.perf_counter()
-    simulator = Simulator(built, values)
-    timings["simulator_s"] = time.perf_counter() - mark
+    simulators: list[Simulator] = []
+
+    def simulator() -> Simulator:  # built on first use: it costs seconds
+        if not simulators:
+            mark = time.perf_counter()
+            simulators.append(Simulator(built, values))
+            timings["simulator_s"] = time.perf_counter() - mark
+        return simulators[0]
 
     outcomes = []
     for strategy, seed in start_strategies(solver.guess, solver.starts, solver.seed):
         reporter.stage(f"  solving from the {strategy} guess"
                        f"{f' (seed {seed})' if strategy == 'random' else ''}")
-        guess = initial_guess(problem, strategy, seed, previous, simulator)
+        guess = initial_guess(problem, strategy, seed, previous,
+                              simulator() if strategy == "simulated" else None)
+        timings.setdefault("setup_s", time.perf_counter() - started)
         outcome = _with_metrics(problem, _ipopt(problem, guess, reporter))
         outcome.update(strategy=strategy, seed=seed, tracking_weight=problem.weight)
         reporter.stage(f"    {'converged' if outcome['converged'] else 'NOT converged'}: "
@@ -360,7 +352,7 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
     metrics = _measure(problem, free)
     metrics["energy_physical_J"] = metrics["energy_J"] * (
         parameters.rider.torque_gain if parameters.rider else 1.0)
-    verification = _verify(problem, free, simulator, best["objective"])
+    verification = _verify(problem, free, simulator(), best["objective"])
     timings["solve_s"] = sum(o["solve_s"] for o in outcomes) + sum(
         c["solve_s"] for c in calibration[1:])
     timings["total_s"] = time.perf_counter() - started

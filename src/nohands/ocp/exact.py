@@ -1,0 +1,252 @@
+"""The ``exact`` backend: collocation NLP with the exact Hessian of the Lagrangian.
+
+The model's implicit equations ``f(x, x', r, known; p) = 0`` become CasADi functions of one
+collocation interval (nodes k-1 and k): the residual, its Jacobian and the lower triangle of
+the Hessian of ``lambda^T f``, all with respect to the interval's variables
+``v = (x_k, x_{k-1}, r_k, r_{k-1})``. They are generated as C once per model and method,
+compiled and cached on disk, and evaluated over all intervals in one call (CasADi ``map``).
+The discretisation is opty's (backward Euler: f at node k; midpoint: at the average of k-1
+and k), so both backends pose the same NLP. IPOPT is the same cyipopt build as opty's.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+
+import cyipopt
+import numpy as np
+import sympy as sm
+from sympy.physics.mechanics import dynamicsymbols
+
+from nohands.data import cache_dir
+from nohands.errors import ComputationError
+from nohands.model.build import model_cache_key
+
+__all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
+
+INFINITY = 1e20  # IPOPT's "no bound"
+CODE_FORMAT = 1
+COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
+
+
+@dataclass(frozen=True)
+class IntervalFunctions:
+    """Compiled per-interval functions and their sparsity (local row, column indices)."""
+
+    residual: object
+    jacobian: object
+    hessian: object
+    jac_rows: np.ndarray
+    jac_cols: np.ndarray
+    hess_rows: np.ndarray
+    hess_cols: np.ndarray
+    constants: tuple[str, ...]
+    compile_s: float
+    compiled: bool
+
+
+def _casadi_functions(model, method: str):
+    """Symbolic CasADi (SX) functions of one interval built from the model's SymPy EoM."""
+    import casadi as ca
+
+    t = dynamicsymbols._t
+    n, m, nk = len(model.states), len(model.inputs), len(model.known)
+    x, xd = sm.symbols(f"x:{n}"), sm.symbols(f"xd:{n}")
+    r, k = sm.symbols(f"r:{m}"), sm.symbols(f"k:{nk}")
+    constants = sorted(model.constants, key=lambda s: s.name)
+    replace = {s.diff(t): d for s, d in zip(model.states, xd, strict=True)}
+    replace.update(zip(model.states, x, strict=True))
+    replace.update(zip(model.inputs.values(), r, strict=True))
+    replace.update(zip(model.known.values(), k, strict=True))
+    functions = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "sqrt": ca.sqrt,
+                 "Abs": ca.fabs, "exp": ca.exp, "log": ca.log, "atan2": ca.atan2,
+                 "asin": ca.asin, "acos": ca.acos, "atan": ca.atan, "sign": ca.sign}
+    eom = sm.lambdify((x, xd, r, k, constants), list(model.eom.xreplace(replace)),
+                      modules=[functions], cse=True)
+    cur, prev = ca.SX.sym("x", n), ca.SX.sym("xp", n)
+    r_cur, r_prev = ca.SX.sym("r", m), ca.SX.sym("rp", m)
+    k_cur, k_prev = ca.SX.sym("k", nk), ca.SX.sym("kp", nk)
+    p, h = ca.SX.sym("p", len(constants)), ca.SX.sym("h")
+    if method == "backward-euler":
+        at, inputs, known = cur, r_cur, k_cur
+    else:
+        at, inputs, known = (cur + prev) / 2, (r_cur + r_prev) / 2, (k_cur + k_prev) / 2
+
+    def elements(v):
+        return [v[i] for i in range(v.shape[0])]
+
+    residual = ca.vertcat(*eom(elements(at), elements((cur - prev) / h), elements(inputs),
+                               elements(known), elements(p)))
+    v, kk = ca.vertcat(cur, prev, r_cur, r_prev), ca.vertcat(k_cur, k_prev)
+    lam = ca.SX.sym("lam", residual.shape[0])
+    jac = ca.jacobian(residual, v)
+    hess = ca.tril(ca.hessian(ca.dot(lam, residual), v)[0])
+    jr, jc = jac.sparsity().get_triplet()
+    hr, hc = hess.sparsity().get_triplet()
+    built = (ca.Function("nh_residual", [v, kk, p, h], [residual]),
+             ca.Function("nh_jacobian", [v, kk, p, h], [ca.vertcat(*jac.nonzeros())]),
+             ca.Function("nh_hessian", [v, kk, p, h, lam], [ca.vertcat(*hess.nonzeros())]))
+    return built, (jr, jc, hr, hc), tuple(s.name for s in constants)
+
+
+def _key(model, method: str) -> str:
+    payload = {"model": model_cache_key(model.spec), "method": method,
+               "format": CODE_FORMAT, "flags": COMPILE_FLAGS,
+               "source": hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
+               "versions": {name: version(name) for name in ("casadi", "sympy")}}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def interval_functions(model, method: str = "backward-euler") -> IntervalFunctions:
+    """The compiled interval functions of ``model`` (generated and compiled on a cache miss;
+    a corrupted cache entry is rebuilt)."""
+    import casadi as ca
+
+    folder = cache_dir("casadi")
+    key = _key(model, method)
+    library, patterns = folder / f"{key}.so", folder / f"{key}.npz"
+    start, compiled = time.perf_counter(), False
+    if not (library.is_file() and patterns.is_file()):
+        _generate(model, method, library, patterns)
+        compiled = True
+    try:
+        with np.load(patterns) as data:
+            sparsity = [data[name] for name in ("jr", "jc", "hr", "hc")]
+            constants = tuple(str(c) for c in data["constants"])
+        loaded = [ca.external(name, str(library))
+                  for name in ("nh_residual", "nh_jacobian", "nh_hessian")]
+    except Exception:  # unreadable entry: rebuild once
+        library.unlink(missing_ok=True)
+        patterns.unlink(missing_ok=True)
+        if compiled:
+            raise
+        return interval_functions(model, method)
+    return IntervalFunctions(*loaded, *sparsity, constants, time.perf_counter() - start,
+                             compiled)
+
+
+def _generate(model, method: str, library: Path, patterns: Path) -> None:
+    """Generate C for the interval functions, compile it, store library and sparsity."""
+    import casadi as ca
+
+    functions, (jr, jc, hr, hc), constants = _casadi_functions(model, method)
+    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        raise ComputationError("the exact backend needs a C compiler (cc or gcc) on PATH")
+    with tempfile.TemporaryDirectory(dir=library.parent) as work:
+        generator = ca.CodeGenerator("nh_interval.c", {"with_header": False})
+        for function in functions:
+            generator.add(function)
+        generator.generate(work + os.sep)
+        target = Path(work) / library.name
+        result = subprocess.run([compiler, *COMPILE_FLAGS, str(Path(work) / "nh_interval.c"),
+                                 "-o", str(target), "-lm"], capture_output=True, text=True)
+        if result.returncode != 0:
+            raise ComputationError(f"compiling the exact-Hessian code failed: "
+                                   f"{result.stderr.strip().splitlines()[-1:]}")
+        np.savez(Path(work) / "patterns.npz", jr=jr, jc=jc, hr=hr, hc=hc,
+                 constants=np.array(constants))
+        os.replace(Path(work) / "patterns.npz", patterns)
+        os.replace(target, library)
+
+
+class ExactNLP(cyipopt.Problem):
+    """The collocation NLP of a ``CollocationProblem`` with exact derivatives.
+
+    Free vector as opty's: states (state-major, node-minor), then the inputs in model order.
+    Constraints: the EoM residual of every interval (equation-major), then the problem's
+    linear instance constraints ``rows @ free = values``.
+    """
+
+    def __init__(self, problem, functions: IntervalFunctions) -> None:
+        self.problem = problem
+        nodes, n, m = problem.nodes, len(problem.state_names), len(problem.input_names)
+        self.num_free = nodes * (n + m)
+        self.intervals = nodes - 1
+        by_name = {s.name: v for s, v in problem.values.items()}
+        self._constants = np.array([by_name[c] for c in functions.constants])
+        known = np.array([problem.known[name] for name in problem.model.known]).reshape(
+            -1, nodes)
+        self._known = np.vstack([known[:, 1:], known[:, :-1]])
+        self._residual = functions.residual.map(self.intervals)
+        self._jacobian = functions.jacobian.map(self.intervals)
+        self._hessian = functions.hessian.map(self.intervals)
+        self.n_eq = functions.residual.size1_out(0)
+        k = np.arange(1, nodes)
+        state_cols = np.arange(n)[:, None] * nodes
+        input_cols = n * nodes + np.arange(m)[:, None] * nodes
+        self._columns = np.vstack([state_cols + k, state_cols + k - 1,
+                                   input_cols + k, input_cols + k - 1])  # (d, intervals)
+        self._rows, self._values = problem.linear_instance_constraints()
+        self._jac_structure = self._jacobian_structure(functions)
+        self._hess_structure, self._hess_slots = self._hessian_structure(functions)
+        self.lower_bound, self.upper_bound = problem.bound_arrays()
+        m_con = self.n_eq * self.intervals + len(self._values)
+        super().__init__(n=self.num_free, m=m_con, lb=self.lower_bound,
+                         ub=self.upper_bound, cl=np.zeros(m_con), cu=np.zeros(m_con))
+
+    # --- structure -------------------------------------------------------------------------
+    def _jacobian_structure(self, f: IntervalFunctions):
+        interval = np.arange(self.intervals)
+        rows = (f.jac_rows[:, None] * self.intervals + interval).ravel()
+        cols = self._columns[f.jac_cols].ravel()
+        inst = self._rows.tocoo()
+        offset = self.n_eq * self.intervals
+        return (np.concatenate([rows, inst.row + offset]).astype(np.int64),
+                np.concatenate([cols, inst.col]).astype(np.int64))
+
+    def _hessian_structure(self, f: IntervalFunctions):
+        """Unique lower-triangle entries of the Lagrangian's Hessian, and for each
+        contribution (dynamics, then objective) the slot it adds to."""
+        a, b = self._columns[f.hess_rows].ravel(), self._columns[f.hess_cols].ravel()
+        obj_rows, obj_cols = self.problem.objective_hessian_structure()
+        rows = np.concatenate([np.maximum(a, b), obj_rows])
+        cols = np.concatenate([np.minimum(a, b), obj_cols])
+        unique, slots = np.unique(rows * self.num_free + cols, return_inverse=True)
+        return (unique // self.num_free, unique % self.num_free), slots
+
+    def jacobianstructure(self):
+        return self._jac_structure
+
+    def hessianstructure(self):
+        return self._hess_structure
+
+    # --- evaluation --------------------------------------------------------------------------
+    def _interval_variables(self, free: np.ndarray) -> np.ndarray:
+        return free[self._columns]
+
+    def objective(self, free):
+        return self.problem.objective(free)
+
+    def gradient(self, free):
+        return self.problem.gradient(free)
+
+    def constraints(self, free):
+        residual = self._residual(self._interval_variables(free), self._known,
+                                  self._constants, self.problem.interval).full()
+        return np.concatenate([residual.ravel(), self._rows @ free - self._values])
+
+    def jacobian(self, free):
+        values = self._jacobian(self._interval_variables(free), self._known,
+                                self._constants, self.problem.interval).full()
+        return np.concatenate([values.ravel(), self._rows.tocoo().data])
+
+    def hessian(self, free, lagrange, obj_factor):
+        lam = np.asarray(lagrange)[:self.n_eq * self.intervals].reshape(self.n_eq, -1)
+        values = self._hessian(self._interval_variables(free), self._known, self._constants,
+                               self.problem.interval, lam).full()
+        contributions = np.concatenate([
+            values.ravel(), obj_factor * self.problem.objective_hessian_values(free)])
+        return np.bincount(self._hess_slots, weights=contributions,
+                           minlength=len(self._hess_structure[0]))
+
+    def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, *args):
+        return self.problem._intermediate(alg_mod, iter_count, obj_value, inf_pr, inf_du)

@@ -1,0 +1,157 @@
+"""The exact-Hessian backend against the opty (limited-memory) backend: the same NLP
+(constraints and Jacobian at a random point), a Hessian that matches finite differences of
+the Lagrangian's gradient, and the same optimum on small problems."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import sparse
+
+from nohands.config import ModelSpec, SolverSpec, parse_model
+from nohands.model import build_model
+from nohands.ocp import make_task
+from nohands.ocp.exact import interval_functions
+from nohands.ocp.guess import initial_guess
+from nohands.ocp.paths import LaneSwitch, Polyline, Sampled, Turn
+from nohands.ocp.problem import CONVENTIONS, CollocationProblem
+from nohands.parameters import load_parameters
+from nohands.units import kmh
+
+
+def _problems(profile: str, method: str, nodes: int, task: str = "lane-switch",
+              backends: tuple[str, ...] = ("exact", "opty")):
+    spec = ModelSpec(rider=parse_model("single-pin"))
+    model = build_model(spec)
+    parameters = load_parameters("Browser", "Jason", profile, spec.rider)
+    values = model.values(parameters)
+    spec_task = make_task(task, speed=kmh(14.0), nodes=nodes, tracking_weight=20.0)
+    return {backend: CollocationProblem(model, values, spec_task,
+                                        SolverSpec(backend=backend, method=method),
+                                        CONVENTIONS[profile], parameters.benchmark)
+            for backend in backends}
+
+
+def _matrix(values, structure, shape):
+    return sparse.coo_matrix((values, structure), shape=shape).toarray()
+
+
+@pytest.mark.parametrize("method", ["backward-euler", "midpoint"])
+def test_same_nlp_as_opty(data_path, method):
+    problems = _problems("thesis-2025", method, 25)
+    exact, opty = problems["exact"].nlp, problems["opty"].nlp
+    rng = np.random.default_rng(3)
+    free = initial_guess(problems["exact"], "path") + 0.05 * rng.standard_normal(
+        exact.num_free)
+    dynamics = exact.n_eq * exact.intervals
+    ours, theirs = exact.constraints(free), opty.constraints(free)
+    assert ours.shape == theirs.shape
+    np.testing.assert_allclose(ours[:dynamics], theirs[:dynamics], atol=1e-9)
+    np.testing.assert_allclose(np.sort(ours[dynamics:]), np.sort(theirs[dynamics:]),
+                               atol=1e-12)
+    shape = (ours.size, free.size)
+    jac = _matrix(exact.jacobian(free), exact.jacobianstructure(), shape)
+    jac_opty = _matrix(opty.jacobian(free), opty.jacobianstructure(), shape)
+    np.testing.assert_allclose(jac[:dynamics], jac_opty[:dynamics], atol=1e-8)
+    np.testing.assert_array_equal(exact.lower_bound, np.clip(opty.lower_bound, -1e20, 1e20))
+
+
+def test_hessian_matches_finite_differences(data_path):
+    problem = _problems("default", "backward-euler", 20, "turn", ("exact",))["exact"]
+    nlp = problem.nlp
+    rng = np.random.default_rng(4)
+    free = initial_guess(problem, "path") + 0.05 * rng.standard_normal(nlp.num_free)
+    lagrange, sigma = rng.standard_normal(nlp.n_eq * nlp.intervals + len(nlp._values)), 0.7
+    lower = _matrix(nlp.hessian(free, lagrange, sigma), nlp.hessianstructure(),
+                    (free.size, free.size))
+    hessian = lower + np.tril(lower, -1).T
+    shape = (lagrange.size, free.size)
+
+    def gradient(z):
+        return sigma * nlp.gradient(z) + _matrix(nlp.jacobian(z), nlp.jacobianstructure(),
+                                                 shape).T @ lagrange
+
+    step = 1e-6
+    for column in rng.choice(free.size, 30, replace=False):
+        offset = np.zeros_like(free)
+        offset[column] = step
+        estimate = (gradient(free + offset) - gradient(free - offset)) / (2 * step)
+        np.testing.assert_allclose(hessian[:, column], estimate,
+                                   atol=1e-6 * max(1.0, np.max(np.abs(estimate))))
+
+
+@pytest.mark.parametrize("path", [LaneSwitch(), Turn(),
+                                  Sampled([(0, 0), (5, 1), (10, -1), (15, 0)]),
+                                  Polyline([(0, 0), (6, 0), (10, 5), (10, 12)])])
+def test_path_residual_hessian(path):
+    rng = np.random.default_rng(5)
+    x, y = rng.uniform(0.5, 14.5, 200), rng.uniform(-1.5, 6.0, 200)
+    step = 1e-6
+    exx, exy, eyy = path.residual_hessian(x, y)
+    for derivative, (dx, dy) in ((1, (step, 0.0)), (2, (0.0, step))):
+        plus, minus = path.residual(x + dx, y + dy), path.residual(x - dx, y - dy)
+        estimate_x = (plus[1] - minus[1]) / (2 * step)
+        estimate_y = (plus[2] - minus[2]) / (2 * step)
+        smooth = np.abs(estimate_x) < 1e3  # away from kinks of piecewise residuals
+        if derivative == 1:
+            np.testing.assert_allclose(exx[smooth], estimate_x[smooth], atol=1e-5)
+            np.testing.assert_allclose(exy[smooth], estimate_y[smooth], atol=1e-5)
+        else:
+            np.testing.assert_allclose(eyy[smooth], estimate_y[smooth], atol=1e-5)
+
+
+@pytest.mark.parametrize("profile", ["default", "thesis-2025"])
+def test_backends_reach_the_same_optimum(data_path, profile):
+    """From the same guess both reach the same optimum (objective to 1e-4: they converge
+    along different paths and stop at tolerance). In the default profile opty's optimum,
+    warm-started in the exact backend, stays the optimum to 1e-6; thesis-2025's initial
+    constraints are redundant with the nonholonomic ones (a rank-deficient Jacobian), so its
+    multipliers are not unique and that check does not apply."""
+    problems = _problems(profile, "backward-euler", 60)
+    found = {}
+    for backend, problem in problems.items():
+        free, info = problem.nlp.solve(initial_guess(problem, "path"))
+        assert info["status"] == 0, (backend, info["status_msg"])
+        assert problem.max_violation(free) < 1e-8
+        found[backend] = free, info
+    opty = found["opty"][1]["obj_val"]
+    assert found["exact"][1]["obj_val"] == pytest.approx(opty, rel=1e-4)
+    if profile == "thesis-2025":
+        return
+    nlp, (free, info) = problems["exact"].nlp, found["opty"]
+    for key, value in (("warm_start_init_point", "yes"), ("mu_init", 1e-6)):
+        nlp.add_option(key, value)
+    _, polished = nlp.solve(free, lagrange=info["mult_g"], zl=info["mult_x_L"],
+                            zu=info["mult_x_U"])
+    assert polished["status"] == 0
+    assert polished["obj_val"] == pytest.approx(opty, rel=1e-6)
+
+
+def test_thesis_initial_constraints_are_redundant(data_path):
+    """The reference's initial constraints make the constraint Jacobian rank-deficient
+    (by two); the default profile's start does not."""
+    for profile, deficiency in (("thesis-2025", 2), ("default", 0)):
+        problem = _problems(profile, "backward-euler", 20, backends=("exact",))["exact"]
+        nlp = problem.nlp
+        free = initial_guess(problem, "path")
+        rows = nlp.n_eq * nlp.intervals + len(nlp._values)
+        jac = _matrix(nlp.jacobian(free), nlp.jacobianstructure(), (rows, free.size))
+        singular = np.linalg.svd(jac, compute_uv=False)
+        assert np.sum(singular < 1e-10 * singular[0]) == deficiency, profile
+
+
+def test_compiled_code_is_cached_and_survives_corruption(data_path, tmp_path, monkeypatch):
+    from nohands.data import cache_dir
+
+    model = build_model(ModelSpec(rider=parse_model("single-pin")))
+    first = interval_functions(model)
+    again = interval_functions(model)
+    assert not again.compiled and again.constants == first.constants
+    entries = list(cache_dir("casadi").glob("*"))
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    for entry in entries:
+        target = cache_dir("casadi") / entry.name
+        target.write_bytes(b"not an archive" if entry.suffix == ".npz" else
+                           entry.read_bytes())
+    rebuilt = interval_functions(model)
+    assert rebuilt.compiled
+    np.testing.assert_array_equal(rebuilt.hess_rows, first.hess_rows)
