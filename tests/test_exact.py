@@ -102,10 +102,8 @@ def test_path_residual_hessian(path):
 @pytest.mark.parametrize("profile", ["default", "thesis-2025"])
 def test_backends_reach_the_same_optimum(data_path, profile):
     """From the same guess both reach the same optimum (objective to 1e-4: they converge
-    along different paths and stop at tolerance). In the default profile opty's optimum,
-    warm-started in the exact backend, stays the optimum to 1e-6; thesis-2025's initial
-    constraints are redundant with the nonholonomic ones (a rank-deficient Jacobian), so its
-    multipliers are not unique and that check does not apply."""
+    along different paths and stop at tolerance), and opty's optimum, warm-started in the
+    exact backend, stays the optimum to 1e-6."""
     problems = _problems(profile, "backward-euler", 60)
     found = {}
     for backend, problem in problems.items():
@@ -115,8 +113,6 @@ def test_backends_reach_the_same_optimum(data_path, profile):
         found[backend] = free, info
     opty = found["opty"][1]["obj_val"]
     assert found["exact"][1]["obj_val"] == pytest.approx(opty, rel=1e-4)
-    if profile == "thesis-2025":
-        return
     nlp, (free, info) = problems["exact"].nlp, found["opty"]
     for key, value in (("warm_start_init_point", "yes"), ("mu_init", 1e-6)):
         nlp.add_option(key, value)
@@ -126,17 +122,25 @@ def test_backends_reach_the_same_optimum(data_path, profile):
     assert polished["obj_val"] == pytest.approx(opty, rel=1e-6)
 
 
-def test_thesis_initial_constraints_are_redundant(data_path):
-    """The reference's initial constraints make the constraint Jacobian rank-deficient
-    (by two); the default profile's start does not."""
-    for profile, deficiency in (("thesis-2025", 2), ("default", 0)):
+def test_thesis_initial_rates_are_implied(data_path):
+    """The reference also fixes y' and yaw' at its initial node, which the velocity
+    constraints there already imply: with them the constraint Jacobian is rank-deficient
+    (by two), without them (what nohands poses) it has full rank, in both profiles."""
+    for profile in ("thesis-2025", "default"):
         problem = _problems(profile, "backward-euler", 20, backends=("exact",))["exact"]
         nlp = problem.nlp
         free = initial_guess(problem, "path")
         rows = nlp.n_eq * nlp.intervals + len(nlp._values)
         jac = _matrix(nlp.jacobian(free), nlp.jacobianstructure(), (rows, free.size))
         singular = np.linalg.svd(jac, compute_uv=False)
-        assert np.sum(singular < 1e-10 * singular[0]) == deficiency, profile
+        assert singular[-1] > 1e-6 * singular[0], profile
+        if profile == "thesis-2025":
+            node = problem.conventions.initial_node
+            extra = np.zeros((2, free.size))
+            for row, name in enumerate(("y_rate", "yaw_rate")):
+                extra[row, problem.state_names.index(name) * problem.nodes + node] = 1.0
+            singular = np.linalg.svd(np.vstack([jac, extra]), compute_uv=False)
+            assert np.sum(singular < 1e-10 * singular[0]) == 2
 
 
 def test_compiled_code_is_cached_and_survives_corruption(data_path, tmp_path, monkeypatch):

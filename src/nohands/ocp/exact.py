@@ -11,6 +11,7 @@ and k), so both backends pose the same NLP. IPOPT is the same cyipopt build as o
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 import shutil
@@ -100,7 +101,8 @@ def _casadi_functions(model, method: str):
 def _key(model, method: str) -> str:
     payload = {"model": model_cache_key(model.spec), "method": method,
                "format": CODE_FORMAT, "flags": COMPILE_FLAGS,
-               "source": hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
+               "source": hashlib.sha256(inspect.getsource(_casadi_functions).encode()
+                                        ).hexdigest(),
                "versions": {name: version(name) for name in ("casadi", "sympy")}}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -185,7 +187,8 @@ class ExactNLP(cyipopt.Problem):
         input_cols = n * nodes + np.arange(m)[:, None] * nodes
         self._columns = np.vstack([state_cols + k, state_cols + k - 1,
                                    input_cols + k, input_cols + k - 1])  # (d, intervals)
-        self._rows, self._values = problem.linear_instance_constraints()
+        rows, self._values = problem.linear_instance_constraints()
+        self._instance = rows.tocoo()
         self._jac_structure = self._jacobian_structure(functions)
         self._hess_structure, self._hess_slots = self._hessian_structure(functions)
         self.lower_bound, self.upper_bound = problem.bound_arrays()
@@ -198,10 +201,9 @@ class ExactNLP(cyipopt.Problem):
         interval = np.arange(self.intervals)
         rows = (f.jac_rows[:, None] * self.intervals + interval).ravel()
         cols = self._columns[f.jac_cols].ravel()
-        inst = self._rows.tocoo()
         offset = self.n_eq * self.intervals
-        return (np.concatenate([rows, inst.row + offset]).astype(np.int64),
-                np.concatenate([cols, inst.col]).astype(np.int64))
+        return (np.concatenate([rows, self._instance.row + offset]).astype(np.int64),
+                np.concatenate([cols, self._instance.col]).astype(np.int64))
 
     def _hessian_structure(self, f: IntervalFunctions):
         """Unique lower-triangle entries of the Lagrangian's Hessian, and for each
@@ -220,9 +222,6 @@ class ExactNLP(cyipopt.Problem):
         return self._hess_structure
 
     # --- evaluation --------------------------------------------------------------------------
-    def _interval_variables(self, free: np.ndarray) -> np.ndarray:
-        return free[self._columns]
-
     def objective(self, free):
         return self.problem.objective(free)
 
@@ -230,18 +229,18 @@ class ExactNLP(cyipopt.Problem):
         return self.problem.gradient(free)
 
     def constraints(self, free):
-        residual = self._residual(self._interval_variables(free), self._known,
+        residual = self._residual(free[self._columns], self._known,
                                   self._constants, self.problem.interval).full()
-        return np.concatenate([residual.ravel(), self._rows @ free - self._values])
+        return np.concatenate([residual.ravel(), self._instance @ free - self._values])
 
     def jacobian(self, free):
-        values = self._jacobian(self._interval_variables(free), self._known,
+        values = self._jacobian(free[self._columns], self._known,
                                 self._constants, self.problem.interval).full()
-        return np.concatenate([values.ravel(), self._rows.tocoo().data])
+        return np.concatenate([values.ravel(), self._instance.data])
 
     def hessian(self, free, lagrange, obj_factor):
         lam = np.asarray(lagrange)[:self.n_eq * self.intervals].reshape(self.n_eq, -1)
-        values = self._hessian(self._interval_variables(free), self._known, self._constants,
+        values = self._hessian(free[self._columns], self._known, self._constants,
                                self.problem.interval, lam).full()
         contributions = np.concatenate([
             values.ravel(), obj_factor * self.problem.objective_hessian_values(free)])

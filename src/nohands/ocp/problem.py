@@ -44,6 +44,7 @@ RIDER_STATES = ("seat_lean", "seat_shift", "torso_lean", "neck_lean")
 BACKEND_OPTIONS = {"opty": (("hessian_approximation", "limited-memory"),),
                    "exact": (("hessian_approximation", "exact"),
                              ("neg_curv_test_tol", 1e-10))}
+THESIS_IMPLIED = ("y_rate", "yaw_rate")  # by the velocity constraints, with backward Euler
 THESIS_INITIAL_ZERO = ("x", "y", "yaw", "roll", "rear_wheel", "steer", "front_wheel",
                        "y_rate", "yaw_rate", "roll_rate", "steer_rate")
 
@@ -212,6 +213,11 @@ class CollocationProblem:
         fixed = {n: 0.0 for n in THESIS_INITIAL_ZERO}
         fixed.update({n: 0.0 for n in self.state_names if n.removesuffix("_rate") in
                       RIDER_STATES})
+        if self.solver.method == "backward-euler":
+            # at that node the velocity constraints already give y' = yaw' = 0 (yaw, roll
+            # and steer are zero): fixing them again only makes the Jacobian rank-deficient
+            for name in THESIS_IMPLIED:
+                del fixed[name]
         return fixed
 
     def final_state(self) -> dict[str, float]:
