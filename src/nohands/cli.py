@@ -390,9 +390,9 @@ def _print_solution(result, folder) -> None:
         ("tracking weight", f"{record['tracking_weight']:.6g}", "w_t"),
         ("min steer (before turn)", _fmt(metrics["min_steer_deg"]), "deg"),
         ("min yaw (before turn)", _fmt(metrics["min_yaw_deg"]), "deg"),
-        ("roll out of turn", _fmt(metrics["roll_out_peak_deg"]), "deg peak"),
-        ("roll out of turn", _fmt(metrics["roll_out_duration_s"]), "s"),
-        ("iterations", f"{record['iterations']}", ""),
+        ("roll out of turn (peak)", _fmt(metrics["roll_out_peak_deg"]), "deg"),
+        ("roll out of turn (time)", _fmt(metrics["roll_out_duration_s"]), "s"),
+        ("iterations", f"{record['iterations']}", f"{record['hessian']} Hessian"),
         ("objective", f"{record['objective']:.6g}", ""),
         ("constraint violation", f"{record['max_constraint_violation']:.2e}", "max"),
         ("times", f"{timings['total_s']:.1f}", f"s total: equations {timings['model_build_s']:.1f},"

@@ -357,7 +357,7 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
         c["solve_s"] for c in calibration[1:])
     timings["total_s"] = time.perf_counter() - started
     summary = {k: best[k] for k in ("status", "status_message", "converged", "objective",
-                                    "iterations", "interrupted")}
+                                    "iterations", "hessian", "interrupted")}
     record = {
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "model": {"name": spec.name, **asdict(spec)}, "task": asdict(spec_task),
