@@ -152,8 +152,8 @@ def _generate(model, method: str, library: Path, patterns: Path) -> None:
         result = subprocess.run([compiler, *COMPILE_FLAGS, str(Path(work) / "nh_interval.c"),
                                  "-o", str(target), "-lm"], capture_output=True, text=True)
         if result.returncode != 0:
-            raise ComputationError(f"compiling the exact-Hessian code failed: "
-                                   f"{result.stderr.strip().splitlines()[-1:]}")
+            last = (result.stderr.strip().splitlines() or ["no message"])[-1]
+            raise ComputationError(f"compiling the exact-Hessian code failed: {last}")
         np.savez(Path(work) / "patterns.npz", jr=jr, jc=jc, hr=hr, hc=hc,
                  constants=np.array(constants))
         os.replace(Path(work) / "patterns.npz", patterns)
