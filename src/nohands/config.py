@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 
-from nohands.errors import InputError
+from nohands.errors import InputError, require_choice
 
 __all__ = ["BACKENDS", "DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES",
            "LateralForceSpec", "ModelSpec", "PathSpec", "RiderSpec", "SolverSpec", "TaskSpec",
@@ -85,12 +85,8 @@ class LateralForceSpec:
     direction: str = "rear_frame_lateral"
 
     def __post_init__(self) -> None:
-        if self.point not in FORCE_POINTS:
-            raise InputError(f"unknown force point {self.point!r}; "
-                             f"choose one of {', '.join(FORCE_POINTS)}")
-        if self.direction not in FORCE_DIRECTIONS:
-            raise InputError(f"unknown force direction {self.direction!r}; "
-                             f"choose one of {', '.join(FORCE_DIRECTIONS)}")
+        require_choice("force point", self.point, FORCE_POINTS)
+        require_choice("force direction", self.direction, FORCE_DIRECTIONS)
 
 
 @dataclass(frozen=True)
@@ -177,9 +173,7 @@ class PathSpec:
     points: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        if self.kind not in PATH_KINDS:
-            raise InputError(f"unknown path kind {self.kind!r}; choose one of "
-                             f"{', '.join(PATH_KINDS)}")
+        require_choice("path kind", self.kind, PATH_KINDS)
         for name in ("section", "radius", "length"):
             _positive(f"path {name}", getattr(self, name))
         if self.kind in ("y-of-x", "polyline"):
@@ -204,9 +198,7 @@ class WindSpec:
     expression: str = ""
 
     def __post_init__(self) -> None:
-        if self.kind not in WIND_KINDS:
-            raise InputError(f"unknown wind kind {self.kind!r}; choose one of "
-                             f"{', '.join(WIND_KINDS)}")
+        require_choice("wind kind", self.kind, WIND_KINDS)
         if self.kind == "expression" and not self.expression.strip():
             raise InputError("a wind expression is empty")
 
@@ -264,12 +256,8 @@ class SolverSpec:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise InputError(f"unknown collocation method {self.method!r}; choose one of "
-                             f"{', '.join(METHODS)}")
-        if self.backend not in BACKENDS:
-            raise InputError(f"unknown backend {self.backend!r}; choose one of "
-                             f"{', '.join(BACKENDS)}")
+        require_choice("collocation method", self.method, METHODS)
+        require_choice("backend", self.backend, BACKENDS)
         if self.starts < 1:
             raise InputError(f"--starts must be at least 1, got {self.starts}")
         if self.max_iter < 1:

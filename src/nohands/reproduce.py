@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nohands.errors import InputError
+from nohands.errors import InputError, require_choice
 from nohands.study import make_study, run_study
 
 __all__ = ["TARGETS", "reproduce"]
@@ -90,8 +90,7 @@ def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
               scheduler: str | None = None, starts: int = 3,
               out: str | Path = "results/reproduce", progress: bool = True) -> list[Path]:
     """Run (or reuse) a target's cases and write its tables and figure; returns the files."""
-    if target not in TARGETS:
-        raise InputError(f"unknown target {target!r}; choose one of {', '.join(TARGETS)}")
+    require_choice("target", target, TARGETS)
     if target == "all":
         return [path for name in TARGETS[:-1]
                 for path in reproduce(name, profile, workers, scheduler, starts, out,

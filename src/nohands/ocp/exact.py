@@ -171,7 +171,7 @@ class ExactNLP(cyipopt.Problem):
     def __init__(self, problem, functions: IntervalFunctions) -> None:
         self.problem = problem
         nodes, n, m = problem.nodes, len(problem.state_names), len(problem.input_names)
-        self.num_free = nodes * (n + m)
+        self.num_free = problem.nlp_size
         self.intervals = nodes - 1
         by_name = {s.name: v for s, v in problem.values.items()}
         self._constants = np.array([by_name[c] for c in functions.constants])

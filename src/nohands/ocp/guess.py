@@ -32,14 +32,14 @@ def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, i
 def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
                   simulator=None) -> np.ndarray:
     """Free vector for ``problem`` from a guess ``strategy``."""
-    nodes, n, m = problem.nodes, len(problem.state_names), len(problem.input_names)
+    nodes, m = problem.nodes, len(problem.input_names)
     if strategy == "zeros":
-        return np.zeros(nodes * (n + m))
+        return np.zeros(problem.nlp_size)
     if strategy == "ones":
-        return np.ones(nodes * (n + m))
+        return np.ones(problem.nlp_size)
     if strategy == "random":
         rng = np.random.default_rng(seed)
-        return rng.uniform(-np.pi / 2, np.pi / 2, nodes * (n + m))
+        return rng.uniform(-np.pi / 2, np.pi / 2, problem.nlp_size)
     if strategy == "path":
         return problem.pack(_path_states(problem), np.zeros((nodes, m)))
     if strategy == "simulated":
