@@ -90,6 +90,25 @@ def test_combi_coupling_along_a_motion(models, data_path):
     np.testing.assert_allclose(factor * motion["seat_shift"], motion["seat_lean"], atol=1e-9)
 
 
+def test_held_inputs_simulation_and_its_budget(models, data_path):
+    model = models("single-pin")
+    parameters = load_parameters("Browser", "Jason")
+    values = model.values(parameters)
+    start = _upright(model, parameters, 5.0)
+    initial = np.array([start[name] for name in model.state_names])
+    times = np.linspace(0.0, 0.5, 26)
+    held = np.zeros((25, len(model.inputs) + len(model.known)))
+    simulator = Simulator(model, values)
+    upright = simulator.simulate_held(initial, times, held)
+    assert len(upright.times) == 26
+    np.testing.assert_allclose(upright["roll"], 0.0, atol=1e-9)
+    np.testing.assert_allclose(upright["x"], 5.0 * times, rtol=1e-6)
+    held[:, 0] = 5.0  # a seat lean torque tips the rider and the bicycle
+    assert abs(simulator.simulate_held(initial, times, held)["roll"][-1]) > 1e-3
+    partial = simulator.simulate_held(initial, times, held, budget=20)
+    assert 1 <= len(partial.times) < 26 and len(partial.states) == len(partial.times)
+
+
 @pytest.mark.parametrize("profile, sign", [("default", -1.0), ("thesis-2025", 1.0)])
 def test_steer_spring_direction(models, data_path, profile, sign):
     """Bicycle at rest without gravity, steered by 0.05 rad: a k = 10 N m/rad spring

@@ -14,6 +14,7 @@ from nohands.model import build_model
 from nohands.ocp import Reporter, make_task, solve
 from nohands.ocp.guess import GUESSES, initial_guess
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
+from nohands.ocp.solve import MAX_CALIBRATION_SOLVES, RMS_AIM, RMS_TOLERANCE
 from nohands.parameters import load_parameters
 from nohands.simulate import Simulator
 from nohands.solution import Solution
@@ -32,7 +33,9 @@ def test_task_converges(data_path, task, speed, nodes, profile):
     metrics = result.metrics
     assert result.converged, result.record["status_message"]
     assert result.record["max_constraint_violation"] < 1e-6
-    assert result.record["verification"]["objective_mismatch"] < 1e-9
+    check = result.record["verification"]
+    assert check["objective_mismatch"] < 1e-9
+    assert check["simulation_horizon_s"] > 0.8 and check["simulation_position_error_m"] < 0.5
     assert result["x"][-1] == pytest.approx(make_task(task, speed=1.0).final[0][1], abs=1e-6)
     assert metrics["energy_J"] > 0 and metrics["rms_geometric_m"] < 0.5
     if task == "turn-no-countersteer":
@@ -56,9 +59,11 @@ def test_calibration_reaches_the_target(data_path):
                    reporter=QUIET)
     calibration = result.record["calibration"]
     assert result.converged and len(calibration) >= 2
-    assert abs(result.metrics["rms_m"] - 0.15) <= 0.003
+    miss = abs(result.metrics["rms_m"] - 0.15)
+    assert miss <= RMS_AIM or (len(calibration) == MAX_CALIBRATION_SOLVES and
+                               miss <= RMS_TOLERANCE)
     assert result.record["tracking_weight"] < 100.0  # looser than the task's default w_t
-    assert result.record["target_rms"] == 0.15
+    assert result.record["target_rms"] == 0.15 and result.record["calibrated"] is True
     assert any(abs(c["rms_m"] - 0.15) <= 0.003 and c["tracking_weight"] ==
                result.record["tracking_weight"] for c in calibration)
 
@@ -109,6 +114,16 @@ def test_iteration_limit_is_not_converged(data_path, tmp_path, capsys):
     loaded = Solution.load(out)
     assert loaded.converged is False and loaded.states.shape == (40, 18)
     assert (out / "path.png").is_file() and (out / "torques.png").is_file()
+
+
+def test_unreached_rms_target_is_an_error(data_path, tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["solve", "--model", "single-pin", "--speed", "14", "--nodes", "40",
+                 "--rms", "0.001", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "no converged solve reached RMS 0.001" in err and err.count("\n") == 1
+    record = json.loads((out / "record.json").read_text())
+    assert record["calibrated"] is False and len(record["calibration"]) >= 2
 
 
 def test_solve_json_and_run_folder(data_path, tmp_path, capsys):

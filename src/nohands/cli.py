@@ -325,6 +325,7 @@ def _cmd_solve(args) -> int:
 
     from nohands.config import SolverSpec
     from nohands.ocp import Reporter, load_task, make_task, solve
+    from nohands.ocp.solve import RMS_TOLERANCE
     from nohands.plots import plot_run
     from nohands.solution import Solution
     from nohands.units import kmh
@@ -371,6 +372,12 @@ def _cmd_solve(args) -> int:
         print(f"nohands: error: the solver did not converge ({summary['status_message']}); "
               f"the run is saved in {folder}", file=sys.stderr)
         return 1
+    if result.record.get("calibrated") is False:
+        print(f"nohands: error: no converged solve reached RMS {result.record['target_rms']:g}"
+              f" +- {RMS_TOLERANCE:g} m (nearest {summary['rms_m']:.4f} m at w_t "
+              f"{summary['tracking_weight']:.6g}); the run is saved in {folder}",
+              file=sys.stderr)
+        return 1
     return 0
 
 
@@ -387,7 +394,10 @@ def _print_solution(result, folder) -> None:
         ("RMS (geometric)", f"{metrics['rms_geometric_m']:.4f}", "m"),
         ("max deviation", f"{metrics['max_lateral_deviation_m']:.4f}", "m"),
         ("average speed", f"{to_kmh(metrics['avg_speed_ms']):.2f}", "km/h"),
-        ("tracking weight", f"{record['tracking_weight']:.6g}", "w_t"),
+        ("tracking weight", f"{record['tracking_weight']:.6g}",
+         "w_t" if record.get("calibrated") is None else
+         f"w_t, calibrated to RMS {record['target_rms']:g} m" if record["calibrated"] else
+         f"w_t, NOT calibrated to RMS {record['target_rms']:g} m"),
         ("min steer (before turn)", _fmt(metrics["min_steer_deg"]), "deg"),
         ("min yaw (before turn)", _fmt(metrics["min_yaw_deg"]), "deg"),
         ("roll out of turn (peak)", _fmt(metrics["roll_out_peak_deg"]), "deg"),

@@ -23,6 +23,10 @@ __all__ = ["Simulation", "Simulator"]
 Signal = Callable[[float], float]
 
 
+class _OverBudgetError(Exception):
+    """The equations were evaluated more often than a simulation's budget allows."""
+
+
 @dataclass(frozen=True)
 class Simulation:
     """A simulated trajectory: times (n,), states (n, n_states), in ``state_names`` order."""
@@ -120,9 +124,7 @@ class Simulator:
         x0[n:] = self.consistent_speeds(x0[:n], x0[n:], signal(0.0))
 
         def rhs(t, x):
-            r = signal(t)
-            q, u = x[:n], self.consistent_speeds(x[:n], x[n:], r)
-            return np.concatenate([u, self.accelerations(q, u, r)])
+            return self._derivative(x, signal(t))
 
         events = None
         if stop is not None:
@@ -139,3 +141,43 @@ class Simulator:
             states[k, n:] = self.consistent_speeds(states[k, :n], states[k, n:],
                                                    signal(times[k]))
         return Simulation(times, states, names)
+
+    def simulate_held(self, initial: np.ndarray, times: np.ndarray, held: np.ndarray,
+                      budget: int = 10_000, rtol: float = 1e-6, atol: float = 1e-8
+                      ) -> Simulation:
+        """Integrate from the full state ``initial`` over each interval of ``times``, with
+        the inputs and known signals (columns of ``held``, in model order) constant on the
+        k-th interval at ``held[k]`` -- the hold a collocation scheme implies. A restart per
+        interval keeps the integrator off the input steps. After ``budget`` evaluations of
+        the equations (a trajectory gone wild) the intervals done so far are returned."""
+        n, names = self._n, self.model.state_names
+        states = np.empty((len(times), 2 * n))
+        states[0] = initial
+        states[0, n:] = self.consistent_speeds(initial[:n], initial[n:], held[0])
+        calls = 0
+
+        def rhs(t, x, r):
+            nonlocal calls
+            calls += 1
+            if calls > budget:
+                raise _OverBudgetError
+            return self._derivative(x, r)
+
+        for k in range(len(times) - 1):
+            try:
+                sol = solve_ivp(rhs, (times[k], times[k + 1]), states[k], method="LSODA",
+                                rtol=rtol, atol=atol, args=(held[k],))
+            except _OverBudgetError:
+                return Simulation(np.asarray(times[:k + 1], dtype=float), states[:k + 1], names)
+            if not sol.success:
+                raise ComputationError(f"simulation failed at t = {times[k]:.3g} s: "
+                                       f"{sol.message}")
+            end = sol.y[:, -1]
+            states[k + 1] = np.concatenate([end[:n], self.consistent_speeds(end[:n], end[n:],
+                                                                            held[k])])
+        return Simulation(np.asarray(times, dtype=float), states, names)
+
+    def _derivative(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+        n = self._n
+        q, u = x[:n], self.consistent_speeds(x[:n], x[n:], r)
+        return np.concatenate([u, self.accelerations(q, u, r)])

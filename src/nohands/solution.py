@@ -22,7 +22,7 @@ SUMMARY_KEYS = ("converged", "energy_J", "avg_torque_Nm", "rms_m", "rms_geometri
                 "max_lateral_deviation_m", "tracking_weight", "iterations", "solve_s",
                 "max_constraint_violation", "min_steer_deg", "min_yaw_deg",
                 "roll_out_peak_deg", "roll_out_duration_s", "avg_speed_ms", "objective",
-                "status_message", "hessian")
+                "status_message", "hessian", "calibrated")
 
 
 def _json_default(value):

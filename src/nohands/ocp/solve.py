@@ -27,7 +27,8 @@ from nohands.solution import Solution
 
 __all__ = ["RMS_TOLERANCE", "Reporter", "solve"]
 
-RMS_TOLERANCE = 0.003  # m, calibration to a target RMS
+RMS_TOLERANCE = 0.003  # m, calibration to a target RMS: the accepted band
+RMS_AIM = 0.0005  # m, how close calibration keeps trying to get within the band
 CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
 MULTIPLIERS = ("mult_g", "mult_x_L", "mult_x_U")
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
@@ -140,9 +141,11 @@ def _best(outcomes: list[dict]) -> dict:
 
 def _calibrate(problem: CollocationProblem, first: dict, target: float,
                reporter: Reporter) -> tuple[dict, list[dict]]:
-    """Search log(w_t) until the thesis RMS is within RMS_TOLERANCE of ``target``: factors of
-    10 until the target is bracketed, then the Illinois variant of regula falsi on log RMS
-    against log w_t. Each solve warm-starts from the converged solve nearest in w_t."""
+    """Search log(w_t) until the thesis RMS is within RMS_AIM of ``target`` (or the solves run
+    out, keeping the nearest within RMS_TOLERANCE): factors of 10 until the target is
+    bracketed, then the Illinois variant of regula falsi on log RMS against log w_t. Each
+    solve warm-starts from the converged solve nearest in w_t. Energy rises steeply with w_t,
+    so a result anywhere in the band would make energies of neighbouring cases incomparable."""
     history = [_with_metrics(problem, dict(first, tracking_weight=problem.weight))]
 
     def report(entry):
@@ -161,17 +164,17 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
         report(entry)
         return entry
 
-    def good(h):
-        return h["converged"] and abs(h["rms_m"] - target) <= RMS_TOLERANCE
+    def good(h, within=RMS_TOLERANCE):
+        return h["converged"] and abs(h["rms_m"] - target) <= within
 
     def residual(h):  # positive: tracking too loose, raise w_t
         return float(np.log(h["rms_m"] / target))
 
     report(history[0])
     bracket, kept = None, None  # ((log w, residual) looser, (log w, residual) tighter)
-    while not any(good(h) for h in history) and len(history) < MAX_CALIBRATION_SOLVES:
+    while not any(good(h, RMS_AIM) for h in history) and len(history) < MAX_CALIBRATION_SOLVES:
         last = history[-1]
-        if last["interrupted"] or not any(h["converged"] for h in history):
+        if last["interrupted"] or not last["converged"]:
             break
         usable = [h for h in history if h["converged"]]
         loose = [h for h in usable if h["rms_m"] > target]
@@ -211,27 +214,30 @@ def _verify(problem: CollocationProblem, free: np.ndarray, simulator, objective:
         "objective_recomputed": float(problem.objective(free)),
     }
     check["objective_mismatch"] = abs(check["objective_recomputed"] - objective)
-    horizon = min(VERIFY_HORIZON, problem.task.duration)
-    keep = problem.times <= horizon + 1e-12
-    signals = {name: (lambda t, v=inputs[:, j]: float(np.interp(t, problem.times, v)))
-               for j, name in enumerate(problem.input_names)}
-    signals.update({name: (lambda t, v=v: float(np.interp(t, problem.times, v)))
-                    for name, v in problem.known.items()})
+    # From the start node; thesis-2025 imposes the start at node 1, whose speeds the
+    # difference quotient ties to the free node 0, so there the check starts at node 2.
+    first = problem.conventions.initial_node
+    first += first > 0
+    times, states = problem.times[first:], states[first:]
+    signals = np.column_stack([inputs, *(problem.known[n] for n in problem.model.known)])[first:]
+    if problem.solver.method == "midpoint":
+        held = (signals[1:] + signals[:-1]) / 2.0
+    else:  # backward Euler: the interval (t_k-1, t_k] uses the values at t_k
+        held = signals[1:]
+    keep = times <= times[0] + min(VERIFY_HORIZON, problem.task.duration) + 1e-12
     try:
-        motion = simulator.simulate(dict(zip(problem.state_names, states[0], strict=True)),
-                                    float(problem.times[keep][-1]), int(keep.sum()),
-                                    signals=signals)
+        motion = simulator.simulate_held(states[0], times[keep], held)
     except Exception as exc:  # the forward simulation is a check, not part of the answer
         check["simulation_error"] = str(exc)
         return check
     names = problem.state_names
-    ours = states[keep][:len(motion.times)]
+    ours = states[:len(motion.times)]
 
     def deviation(name, scale=1.0):
         i = names.index(name)
         return float(np.max(np.abs(motion.states[:, i] - ours[:, i])) * scale)
 
-    check.update(simulation_horizon_s=float(motion.times[-1]),
+    check.update(simulation_horizon_s=float(motion.times[-1] - motion.times[0]),
                  simulation_roll_error_deg=deviation("roll", 180 / np.pi),
                  simulation_steer_error_deg=deviation("steer", 180 / np.pi),
                  simulation_position_error_m=float(np.max(np.hypot(
@@ -363,7 +369,10 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
         "model": {"name": spec.name, **asdict(spec)}, "task": asdict(spec_task),
         "solver": asdict(solver), "profile": profile, "bicycle": bicycle, "rider": rider,
         "shift_factor": parameters.rider.shift_factor,
-        "tracking_weight": problem.weight, "target_rms": spec_task.target_rms, **summary,
+        "tracking_weight": problem.weight, "target_rms": spec_task.target_rms,
+        "calibrated": None if spec_task.target_rms is None else bool(
+            best["converged"] and abs(metrics["rms_m"] - spec_task.target_rms) <= RMS_TOLERANCE),
+        **summary,
         "max_constraint_violation": verification["max_constraint_violation"],
         "metrics": metrics, "verification": verification, "timings": timings,
         "starts": [_public(o) for o in outcomes],
