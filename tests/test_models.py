@@ -109,6 +109,20 @@ def test_held_inputs_simulation_and_its_budget(models, data_path):
     assert 1 <= len(partial.times) < 26 and len(partial.states) == len(partial.times)
 
 
+def test_simulator_source_cache(models, data_path, tmp_path, monkeypatch):
+    model = models("single-pin")
+    values = model.values(load_parameters("Browser", "Jason"))
+    start = _upright(model, load_parameters("Browser", "Jason"), 5.0)
+    start["roll"] = 0.01
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    first = Simulator(model, values).simulate(start, 0.5, 11)
+    (entry,) = (tmp_path / "simulator").glob("*.py")
+    entry.write_text("def dyn(:\n")  # unreadable: generated again
+    again = Simulator(model, values).simulate(start, 0.5, 11)
+    np.testing.assert_allclose(again.states, first.states, rtol=1e-12)
+    assert "def dyn(" in entry.read_text() and "def acc(" in entry.read_text()
+
+
 @pytest.mark.parametrize("profile, sign", [("default", -1.0), ("thesis-2025", 1.0)])
 def test_steer_spring_direction(models, data_path, profile, sign):
     """Bicycle at rest without gravity, steered by 0.05 rad: a k = 10 N m/rad spring

@@ -8,15 +8,24 @@ equations at unit accelerations, in one vectorised call).
 """
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import inspect
+import json
+import os
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib.metadata import version
 
 import numpy as np
 import sympy as sm
 from scipy.integrate import solve_ivp
 from sympy.physics.mechanics import dynamicsymbols
 
+from nohands.data import cache_dir
 from nohands.errors import ComputationError
+from nohands.model.build import model_cache_key
 
 __all__ = ["Simulation", "Simulator"]
 
@@ -40,36 +49,22 @@ class Simulation:
 
 
 class Simulator:
-    """Integrates a model's equations for given constant values and input signals."""
+    """Integrates a model's equations for given constant values and input signals.
+
+    The lambdified equations take the constants as an argument, so their generated source
+    depends on the model only; it is cached on disk and later simulators start in
+    milliseconds instead of seconds."""
 
     def __init__(self, model, values: dict) -> None:
-        t = dynamicsymbols._t
         self.model = model
-        q, u = list(model.coordinates.values()), list(model.speeds.values())
-        self._n = n = len(q)
-        qs, us, uds = (sm.symbols(f"{p}:{n}") for p in ("q", "u", "ud"))
-        extra = [*model.inputs.values(), *model.known.values()]
-        rs = sm.symbols(f"r:{len(extra)}")
-        rename = {**dict(zip(q, qs, strict=True)), **dict(zip(u, us, strict=True)),
-                  **{ui.diff(t): udi for ui, udi in zip(u, uds, strict=True)},
-                  **{qi.diff(t): ui for qi, ui in zip(q, us, strict=True)},
-                  **dict(zip(extra, rs, strict=True))}
-        numeric = {s: sm.Float(v) for s, v in values.items()}
-        qdot_to_u = {qi.diff(t): ui for qi, ui in zip(q, u, strict=True)}
-        velocity = sm.Matrix.vstack(model.nonholonomic,
-                                    model.holonomic.diff(t).xreplace(qdot_to_u))
-        acceleration = velocity.diff(t).xreplace(qdot_to_u)
-
-        def prepare(matrix):
-            return list(sm.ImmutableMatrix(matrix).xreplace(numeric).xreplace(rename))
-
-        args = (qs, us, uds, rs)
-        self._dyn = sm.lambdify(args, prepare(model.dynamical), cse=True)
-        self._vel = sm.lambdify(args, prepare(velocity), cse=True)
-        self._acc = sm.lambdify(args, prepare(acceleration), cse=True)
+        self._n = len(model.coordinates)
+        self._constants = np.array([values[s] for s in _constants(model)], dtype=float)
+        namespace = {**vars(np), "numpy": np}
+        exec(_code(model), namespace)
+        self._dyn, self._vel, self._acc = (namespace[name] for name in ("dyn", "vel", "acc"))
         speeds = list(model.speeds)
         self._dep = [speeds.index(s) for s in model.dependent_speeds]
-        self._ind = [i for i in range(n) if i not in self._dep]
+        self._ind = [i for i in range(self._n) if i not in self._dep]
         self._extra_names = [*model.inputs, *model.known]
 
     def _linear(self, func, q, u, r, unknown: int) -> tuple[np.ndarray, np.ndarray]:
@@ -79,7 +74,8 @@ class Simulator:
         args = [np.repeat(q[:, None], k, 1), np.repeat(u[:, None], k, 1),
                 np.zeros((self._n, k)), np.repeat(r[:, None], k, 1)]
         args[unknown] = basis
-        values = np.array([np.broadcast_to(v, (k,)) for v in func(*args)], dtype=float)
+        values = np.array([np.broadcast_to(v, (k,)) for v in func(*args, self._constants)],
+                          dtype=float)
         return values[:, 1:] - values[:, :1], values[:, 0]
 
     def consistent_speeds(self, q: np.ndarray, u: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -181,3 +177,50 @@ class Simulator:
         n = self._n
         q, u = x[:n], self.consistent_speeds(x[:n], x[n:], r)
         return np.concatenate([u, self.accelerations(q, u, r)])
+
+
+def _constants(model) -> list[sm.Symbol]:
+    return sorted(model.constants, key=lambda s: s.name)
+
+
+def _generated(model) -> str:
+    """Python source of ``dyn``, ``vel`` and ``acc``: Kane's equations, the velocity
+    constraints and their time derivative, as functions of (q, u, u', r, p)."""
+    t = dynamicsymbols._t
+    q, u = list(model.coordinates.values()), list(model.speeds.values())
+    n = len(q)
+    qs, us, uds = (sm.symbols(f"{p}:{n}") for p in ("q", "u", "ud"))
+    extra = [*model.inputs.values(), *model.known.values()]
+    rs = sm.symbols(f"r:{len(extra)}")
+    rename = {**dict(zip(q, qs, strict=True)), **dict(zip(u, us, strict=True)),
+              **{ui.diff(t): udi for ui, udi in zip(u, uds, strict=True)},
+              **{qi.diff(t): ui for qi, ui in zip(q, us, strict=True)},
+              **dict(zip(extra, rs, strict=True))}
+    qdot_to_u = {qi.diff(t): ui for qi, ui in zip(q, u, strict=True)}
+    velocity = sm.Matrix.vstack(model.nonholonomic,
+                                model.holonomic.diff(t).xreplace(qdot_to_u))
+    acceleration = velocity.diff(t).xreplace(qdot_to_u)
+    args = (qs, us, uds, rs, _constants(model))
+    parts = []
+    for name, matrix in (("dyn", model.dynamical), ("vel", velocity), ("acc", acceleration)):
+        func = sm.lambdify(args, list(sm.ImmutableMatrix(matrix).xreplace(rename)),
+                           modules="numpy", cse=True)
+        parts.append(inspect.getsource(func).replace("def _lambdifygenerated(", f"def {name}(", 1))
+    return "\n\n".join(parts)
+
+
+def _code(model):
+    """The compiled generated functions for ``model``; their source is cached (an unreadable
+    entry is generated again)."""
+    key = hashlib.sha256(json.dumps({
+        "model": model_cache_key(model.spec), "sympy": version("sympy"),
+        "generator": inspect.getsource(_generated)}, sort_keys=True).encode()).hexdigest()[:24]
+    path = cache_dir("simulator") / f"{key}.py"
+    with contextlib.suppress(OSError, SyntaxError, ValueError):
+        return compile(path.read_text(), str(path), "exec")
+    text = _generated(model)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+    os.replace(tmp, path)
+    return compile(text, str(path), "exec")
