@@ -68,6 +68,19 @@ def test_calibration_reaches_the_target(data_path):
                result.record["tracking_weight"] for c in calibration)
 
 
+def test_starts_are_compared_at_the_calibrated_weight(data_path):
+    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, target_rms=0.15,
+                   solver=SolverSpec(starts=2), reporter=QUIET)
+    starts, weight = result.record["starts"], result.record["tracking_weight"]
+    assert [s["strategy"] for s in starts] == ["path", "simulated"] * 2
+    assert {s["tracking_weight"] for s in starts[:2]} == {100.0}
+    calibrated = {s["tracking_weight"] for s in starts[2:]}
+    assert len(calibrated) == 1 and calibrated != {100.0}
+    at_weight = [s["objective"] for s in starts[2:] if s["tracking_weight"] == weight]
+    assert result.converged and result.record["calibrated"]
+    assert not at_weight or result.record["objective"] <= min(at_weight) + 1e-12
+
+
 @pytest.fixture(scope="module")
 def small_problem(data_path):
     spec = ModelSpec(rider=parse_model("single-pin"))

@@ -333,26 +333,42 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
             timings["simulator_s"] = time.perf_counter() - mark
         return simulators[0]
 
-    outcomes = []
-    for strategy, seed in start_strategies(solver.guess, solver.starts, solver.seed):
-        reporter.stage(f"  solving from the {strategy} guess"
-                       f"{f' (seed {seed})' if strategy == 'random' else ''}")
-        guess = initial_guess(problem, strategy, seed, previous,
-                              simulator() if strategy == "simulated" else None)
-        timings.setdefault("setup_s", time.perf_counter() - started)
-        outcome = _with_metrics(problem, _ipopt(problem, guess, reporter))
-        outcome.update(strategy=strategy, seed=seed, tracking_weight=problem.weight)
-        reporter.stage(f"    {'converged' if outcome['converged'] else 'NOT converged'}: "
-                       f"{outcome['status_message']} ({outcome['iterations']} iterations, "
-                       f"{outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
-        outcomes.append(outcome)
-        if outcome["interrupted"]:
-            break
+    def run_starts(pairs) -> list[dict]:
+        done = []
+        for strategy, seed in pairs:
+            reporter.stage(f"  solving from the {strategy} guess"
+                           f"{f' (seed {seed})' if strategy == 'random' else ''}"
+                           f" at w_t {problem.weight:.6g}")
+            guess = initial_guess(problem, strategy, seed, previous,
+                                  simulator() if strategy == "simulated" else None)
+            timings.setdefault("setup_s", time.perf_counter() - started)
+            outcome = _with_metrics(problem, _ipopt(problem, guess, reporter))
+            outcome.update(strategy=strategy, seed=seed, tracking_weight=problem.weight)
+            reporter.stage(f"    {'converged' if outcome['converged'] else 'NOT converged'}: "
+                           f"{outcome['status_message']} ({outcome['iterations']} iterations,"
+                           f" {outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
+            done.append(outcome)
+            if outcome["interrupted"]:
+                break
+        return done
+
+    pairs = start_strategies(solver.guess, solver.starts, solver.seed)
+    outcomes = run_starts(pairs)
     best = _best(outcomes)
     calibration = []
     if spec_task.target_rms is not None and not best["interrupted"]:
         reporter.stage(f"  calibrating w_t to RMS {spec_task.target_rms:.3f} m")
         best, calibration = _calibrate(problem, best, spec_task.target_rms, reporter)
+        if len(pairs) > 1 and best["converged"] and not best["interrupted"]:
+            # the starts again at the calibrated w_t, where their objectives compare
+            restarts = run_starts(pairs)
+            outcomes += restarts
+            winner = _best([best, *restarts])
+            if winner is not best:
+                reporter.stage(f"  the {winner['strategy']} guess found a better optimum at "
+                               f"this w_t; calibrating from it")
+                best, more = _calibrate(problem, winner, spec_task.target_rms, reporter)
+                calibration += more[1:]  # more[0] is the winner, one of the starts
     free = best["free"]
     states, inputs = problem.unpack(free)
     metrics = _measure(problem, free)
