@@ -54,6 +54,26 @@ def test_thesis_rms_includes_lag():
     assert m["energy_J"] == 0.0
 
 
+def test_nodes_before_the_start_are_left_out():
+    """The straight case above with nodes 0 and 1 made up (as thesis-2025 leaves them): with
+    start=2 nothing of them shows, and node k still pairs with the k-th reference point."""
+    times = np.linspace(0.0, 10.0, 101)
+    states = synthetic(times, x=3.0 * times, y=0.1, rear_wheel_rate=-3.0 / 0.3,
+                       seat_lean_rate=0.5)
+    states[0, NAMES.index("x")], states[1, NAMES.index("rear_wheel_rate")] = 5.7, 1337.0
+    inputs = np.full((101, 1), -2.0)
+    inputs[:2] = 0.0
+    path = make_path(PathSpec("straight", length=30.0))
+    m = trajectory_metrics(times, states, NAMES, inputs, ("seat_torque",), path, 0.3,
+                           interval="duration/N", start=2)
+    assert m["rms_m"] == pytest.approx(0.1) and m["max_lateral_deviation_m"] == pytest.approx(0.1)
+    assert m["avg_speed_ms"] == pytest.approx(3.0)
+    assert m["energy_J"] == pytest.approx(99 * 10.0 / 101)
+    polluted = trajectory_metrics(times, states, NAMES, inputs, ("seat_torque",), path, 0.3,
+                                  interval="duration/N")
+    assert polluted["rms_m"] > 0.5 and polluted["avg_speed_ms"] < 0.0
+
+
 def test_turn_indicators():
     """A counter-steer of -5 deg before the turn and a lean out of the turn of 2 deg."""
     times = np.linspace(0.0, 5.0, 6)

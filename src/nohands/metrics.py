@@ -9,6 +9,9 @@
   on the path (Eq. 2.8, includes longitudinal lag); ``rms_geometric_m``: RMS distance to
   the nearest point of the path; ``max_lateral_deviation_m``: the largest of those.
 * ``avg_speed_ms``: mean of ``-rear_wheel_rate * rR``.
+* ``start``: the first node counted. ``thesis-2025`` imposes the start at node 1, so node 0
+  is unconstrained and node 1's speeds are its difference quotient: both are left out (node 0
+  of a turn solution sat 5.7 m down the road, which alone made the thesis RMS 0.36 m).
 * Counter-steer indicators over the nodes before the turn starts (the whole run for paths
   without a turn): ``min_steer_deg``, ``min_yaw_deg``; and ``roll_out_peak_deg`` /
   ``roll_out_duration_s``: roll out of the turn (to the left in the thesis' right turn).
@@ -34,17 +37,21 @@ def _quadrature(times: np.ndarray, interval: str) -> np.ndarray:
 
 
 def trajectory_metrics(times, states, state_names, inputs, input_names, path,
-                       rear_radius: float, interval: str = "h") -> dict[str, float | None]:
-    """Metrics of a trajectory (states (N, n), inputs (N, m)) on ``path``."""
+                       rear_radius: float, interval: str = "h", start: int = 0
+                       ) -> dict[str, float | None]:
+    """Metrics of a trajectory (states (N, n), inputs (N, m)) on ``path``. Nodes before
+    ``start`` are left out; the reference points and quadrature weights are still those of
+    all N nodes."""
     times, states, inputs = (np.asarray(a, dtype=float) for a in (times, states, inputs))
-    column = {name: states[:, i] for i, name in enumerate(state_names)}
-    weights = _quadrature(times, interval)
+    weights = _quadrature(times, interval)[start:]
+    reference = path.reference_points(len(times))[start:]
     duration = times[-1] - times[0]
+    times, states, inputs = times[start:], states[start:], inputs[start:]
+    column = {name: states[:, i] for i, name in enumerate(state_names)}
     power = {name: np.abs(inputs[:, j] * column[JOINT_RATES[name]])
              for j, name in enumerate(input_names)}
     magnitude = np.abs(inputs).sum(axis=1) if len(input_names) else np.zeros(len(times))
     x, y = column["x"], column["y"]
-    reference = path.reference_points(len(times))
     lag = np.hypot(x - reference[:, 0], y - reference[:, 1])
     distance = path.distance(x, y)
     before = x < path.turn_start if path.turn_start is not None else np.ones(len(x), bool)

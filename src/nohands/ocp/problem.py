@@ -266,6 +266,14 @@ class CollocationProblem:
                 np.array(values))
 
     @property
+    def first_node(self) -> int:
+        """The first node the start and the dynamics determine: 0, or 2 where the start is
+        imposed at node 1 (thesis-2025), since node 0 is then free and node 1's speeds are
+        its difference quotient."""
+        first = self.conventions.initial_node
+        return first + 1 if first > 0 else 0
+
+    @property
     def nlp_size(self) -> int:
         """Length of the free vector."""
         return self.nodes * (len(self.state_names) + len(self.input_names))

@@ -122,7 +122,7 @@ def _measure(problem: CollocationProblem, free: np.ndarray) -> dict:
     radius = next(v for s, v in problem.values.items() if s.name == "rear_wheel_r")
     return trajectory_metrics(problem.times, states, problem.state_names, inputs,
                               problem.input_names, problem.path, radius,
-                              problem.conventions.energy_interval)
+                              problem.conventions.energy_interval, problem.first_node)
 
 
 def _with_metrics(problem: CollocationProblem, entry: dict) -> dict:
@@ -214,10 +214,7 @@ def _verify(problem: CollocationProblem, free: np.ndarray, simulator, objective:
         "objective_recomputed": float(problem.objective(free)),
     }
     check["objective_mismatch"] = abs(check["objective_recomputed"] - objective)
-    # From the start node; thesis-2025 imposes the start at node 1, whose speeds the
-    # difference quotient ties to the free node 0, so there the check starts at node 2.
-    first = problem.conventions.initial_node
-    first += first > 0
+    first = problem.first_node
     times, states = problem.times[first:], states[first:]
     signals = np.column_stack([inputs, *(problem.known[n] for n in problem.model.known)])[first:]
     if problem.solver.method == "midpoint":
