@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from nohands.cli import main
-from nohands.config import ModelSpec, SolverSpec, parse_model
+from nohands.config import ModelSpec, PathSpec, SolverSpec, parse_model
 from nohands.errors import InputError
+from nohands.metrics import trajectory_metrics
 from nohands.model import build_model
 from nohands.ocp import Reporter, make_task, solve
 from nohands.ocp.guess import GUESSES, initial_guess
+from nohands.ocp.paths import make_path
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
 from nohands.ocp.solve import MAX_CALIBRATION_SOLVES, RMS_AIM, RMS_TOLERANCE
 from nohands.parameters import load_parameters
@@ -43,6 +45,20 @@ def test_task_converges(data_path, task, speed, nodes, profile):
     if task == "crosswind":
         assert np.ptp(result["lateral_force"]) > 100.0
         assert metrics["max_lateral_deviation_m"] > 0.05
+
+
+def test_thesis_profile_counts_from_node_2(data_path):
+    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60,
+                   profile="thesis-2025", reporter=QUIET)
+    assert result.converged and result.record["first_node"] == 2
+    trimmed = result.from_start()
+    assert np.array_equal(trimmed.times, result.times[2:]) and trimmed.states.shape[0] == 58
+    radius = load_parameters("Browser", "Jason", "thesis-2025").benchmark["rR"]
+    again = trajectory_metrics(result.times, result.states, result.state_names, result.inputs,
+                               result.input_names, make_path(PathSpec("lane-switch")),
+                               radius, "duration/N", start=2)
+    assert again["rms_m"] == pytest.approx(result.metrics["rms_m"], rel=1e-12)
+    assert again["avg_speed_ms"] == pytest.approx(result.metrics["avg_speed_ms"], rel=1e-12)
 
 
 def test_no_countersteer_bounds_hold(data_path):

@@ -130,7 +130,7 @@ def animate(solution, out: str | Path, fps: int = 25, window: float = 2.5) -> Pa
         raise InputError(f"animation file {out} must end in .gif or .mp4")
     if out.suffix.lower() == ".mp4" and shutil.which("ffmpeg") is None:
         raise InputError("writing MP4 needs ffmpeg on the PATH; write a .gif instead")
-    scene = Scene(solution)
+    scene = Scene(solution.from_start())
     step = max(1, round(1.0 / (fps * (scene.times[1] - scene.times[0]))))
     frames = range(0, len(scene.times), step)
     fig = plt.figure(figsize=(6, 5))
@@ -163,7 +163,7 @@ def animate(solution, out: str | Path, fps: int = 25, window: float = 2.5) -> Pa
 def time_lapse(solution, out: str | Path, every: float = 0.5) -> Path:
     """One image with the bicycle and rider drawn every ``every`` seconds along the path
     (thesis Fig. C.5)."""
-    scene = Scene(solution)
+    scene = Scene(solution.from_start())
     fig = plt.figure(figsize=(9, 5))
     ax = fig.add_subplot(projection="3d")
     _ground(ax, scene)

@@ -81,6 +81,7 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
     from nohands.ocp.paths import path_of_record
 
     folder = Path(folder)
+    solution = solution.from_start()
     t, record = solution.times, solution.record
     metrics = record.get("metrics", {})
 

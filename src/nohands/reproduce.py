@@ -226,7 +226,7 @@ def _lean_into_wind(row) -> float | None:
         return None
     from nohands.solution import Solution
 
-    run = Solution.load(row["run"])
+    run = Solution.load(row["run"]).from_start()
     blowing = run["lateral_force"] > 50.0
     return float(-np.rad2deg(np.mean(run["seat_lean"][blowing]))) if blowing.any() else None
 
@@ -239,7 +239,7 @@ def _crosswind_figure(runs, path):
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for speed, folder in sorted(runs.items()):
-        run = Solution.load(folder)
+        run = Solution.load(folder).from_start()
         top.plot(run["x"], run["y"], label=f"{speed:g} km/h")
         bottom.plot(run["x"], np.rad2deg(run["seat_lean"]), label=f"{speed:g} km/h")
     top.set_ylabel("y [m]")

@@ -76,6 +76,15 @@ class Solution:
         """Metrics by name."""
         return self.record.get("metrics", {})
 
+    def from_start(self) -> Solution:
+        """The nodes from ``record["first_node"]`` on: the ones the start and the dynamics
+        determine (thesis-2025 leaves nodes 0 and 1 undetermined)."""
+        k = int(self.record.get("first_node", 0))
+        if k == 0:
+            return self
+        return Solution(self.times[k:], self.states[k:], self.state_names, self.inputs[k:],
+                        self.input_names, self.known[k:], self.known_names, self.record)
+
     def summary(self) -> dict:
         """The headline numbers (see ``SUMMARY_KEYS``)."""
         flat = {**self.record, **self.metrics, **self.record.get("timings", {})}

@@ -382,6 +382,7 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
         "model": {"name": spec.name, **asdict(spec)}, "task": asdict(spec_task),
         "solver": asdict(solver), "profile": profile, "bicycle": bicycle, "rider": rider,
         "shift_factor": parameters.rider.shift_factor,
+        "first_node": problem.first_node,
         "tracking_weight": problem.weight, "target_rms": spec_task.target_rms,
         "calibrated": None if spec_task.target_rms is None else bool(
             best["converged"] and abs(metrics["rms_m"] - spec_task.target_rms) <= RMS_TOLERANCE),
