@@ -97,6 +97,20 @@ def test_starts_are_compared_at_the_calibrated_weight(data_path):
     assert not at_weight or result.record["objective"] <= min(at_weight) + 1e-12
 
 
+def test_limited_memory_fallback_only_when_no_start_converges(data_path):
+    two = SolverSpec(starts=2)
+    fine = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, solver=two,
+                 reporter=QUIET)
+    assert all(s["hessian"] == "exact" and "exact_attempt" not in s
+               for s in fine.record["starts"])
+    stuck = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60,
+                  solver=SolverSpec(starts=2, max_iter=3), reporter=QUIET)
+    starts = stuck.record["starts"]
+    assert not stuck.converged and len(starts) == 2
+    assert all(s["hessian"] == "limited-memory" and s["exact_attempt"]["iterations"] == 3
+               for s in starts)
+
+
 @pytest.fixture(scope="module")
 def small_problem(data_path):
     spec = ModelSpec(rider=parse_model("single-pin"))

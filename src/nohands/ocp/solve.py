@@ -99,20 +99,28 @@ def _ipopt_run(problem: CollocationProblem, guess: np.ndarray, warm: dict | None
 
 
 def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter,
-           warm: dict | None = None) -> dict:
+           warm: dict | None = None, fallback: bool = True) -> dict:
     """IPOPT from ``guess``; with ``warm`` (a previous outcome) its multipliers are reused
     and the barrier starts small, so the solve stays near the previous optimum. When the
-    exact Hessian does not converge, the same NLP is solved again from ``guess`` with the
-    limited-memory Hessian (the failed attempt is kept in ``exact_attempt``)."""
+    exact Hessian does not converge and ``fallback`` is set, the same NLP is solved again
+    from ``guess`` with the limited-memory Hessian (see ``_fall_back``)."""
     outcome = _ipopt_run(problem, guess, warm, problem.hessian)
-    if problem.hessian != "exact" or outcome["converged"] or outcome["interrupted"]:
+    if not fallback or problem.hessian != "exact" or outcome["converged"] or \
+            outcome["interrupted"]:
         return outcome
-    reporter.stage(f"    exact Hessian: {outcome['status_message']} ({outcome['iterations']} "
+    return _fall_back(problem, guess, warm, outcome, reporter)
+
+
+def _fall_back(problem: CollocationProblem, guess: np.ndarray, warm: dict | None,
+               failed: dict, reporter: Reporter) -> dict:
+    """``guess`` solved with the limited-memory Hessian after the exact Hessian ``failed``
+    (kept in ``exact_attempt``; its time is added)."""
+    reporter.stage(f"    exact Hessian: {failed['status_message']} ({failed['iterations']} "
                    "iterations); again with the limited-memory Hessian")
     retry = _ipopt_run(problem, guess, warm, "limited-memory")
-    retry["exact_attempt"] = {k: outcome[k] for k in ("status", "status_message",
-                                                      "iterations", "solve_s", "objective")}
-    retry["solve_s"] += outcome["solve_s"]
+    retry["exact_attempt"] = {k: failed[k] for k in ("status", "status_message",
+                                                     "iterations", "solve_s", "objective")}
+    retry["solve_s"] += failed["solve_s"]
     return retry
 
 
@@ -330,23 +338,40 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
             timings["simulator_s"] = time.perf_counter() - mark
         return simulators[0]
 
+    def report(outcome):
+        reporter.stage(f"    {'converged' if outcome['converged'] else 'NOT converged'}: "
+                       f"{outcome['status_message']} ({outcome['iterations']} iterations,"
+                       f" {outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
+
     def run_starts(pairs) -> list[dict]:
-        done = []
+        """One solve per guess. With several guesses the limited-memory fallback is kept for
+        when none converges with the exact Hessian: a failed exact solve usually means a
+        poor guess, and the fallback costs far more than the other guesses."""
+        done, guesses = [], []
         for strategy, seed in pairs:
             reporter.stage(f"  solving from the {strategy} guess"
                            f"{f' (seed {seed})' if strategy == 'random' else ''}"
                            f" at w_t {problem.weight:.6g}")
-            guess = initial_guess(problem, strategy, seed, previous,
-                                  simulator() if strategy == "simulated" else None)
+            guesses.append(initial_guess(problem, strategy, seed, previous,
+                                         simulator() if strategy == "simulated" else None))
             timings.setdefault("setup_s", time.perf_counter() - started)
-            outcome = _with_metrics(problem, _ipopt(problem, guess, reporter))
+            outcome = _with_metrics(problem, _ipopt(problem, guesses[-1], reporter,
+                                                    fallback=len(pairs) == 1))
             outcome.update(strategy=strategy, seed=seed, tracking_weight=problem.weight)
-            reporter.stage(f"    {'converged' if outcome['converged'] else 'NOT converged'}: "
-                           f"{outcome['status_message']} ({outcome['iterations']} iterations,"
-                           f" {outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
+            report(outcome)
             done.append(outcome)
             if outcome["interrupted"]:
-                break
+                return done
+        if len(pairs) > 1 and problem.hessian == "exact" and \
+                not any(o["converged"] for o in done):
+            for k, (failed, guess) in enumerate(zip(done, guesses, strict=True)):
+                done[k] = _with_metrics(problem, _fall_back(problem, guess, None, failed,
+                                                            reporter))
+                done[k].update({key: failed[key] for key in ("strategy", "seed",
+                                                             "tracking_weight")})
+                report(done[k])
+                if done[k]["converged"] or done[k]["interrupted"]:
+                    break
         return done
 
     pairs = start_strategies(solver.guess, solver.starts, solver.seed)
