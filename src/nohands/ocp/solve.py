@@ -32,7 +32,8 @@ RMS_AIM = 0.0005  # m, how close calibration keeps trying to get within the band
 CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
 MULTIPLIERS = ("mult_g", "mult_x_L", "mult_x_U")
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
-EXACT_MAX_ITER = 300  # an exact-Hessian solve that needs more has lost its way
+EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way (converged
+# ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
 MAX_CALIBRATION_SOLVES = 12
 VERIFY_HORIZON = 1.0  # s of forward simulation compared with the collocation trajectory
 
