@@ -34,6 +34,8 @@ MULTIPLIERS = ("mult_g", "mult_x_L", "mult_x_U")
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
 EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way (converged
 # ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
+WARM_MAX_ITER = 500  # limited-memory, warm-started (calibration): beyond, w_t is out of reach
+# (Single-Pin at 19.5 km/h spent 546 s in 3000 iterations at w_t = 1e5 and did not converge)
 MAX_CALIBRATION_SOLVES = 12
 VERIFY_HORIZON = 1.0  # s of forward simulation compared with the collocation trajectory
 
@@ -78,8 +80,11 @@ def _ipopt_run(problem: CollocationProblem, guess: np.ndarray, warm: dict | None
     """One IPOPT run from ``guess`` with the given Hessian (``exact``/``limited-memory``)."""
     problem.iterations = 0
     problem.nlp.add_option("hessian_approximation", hessian)
-    problem.nlp.add_option("max_iter", min(problem.solver.max_iter, EXACT_MAX_ITER)
-                           if hessian == "exact" else problem.solver.max_iter)
+    if hessian == "exact":
+        limit = EXACT_MAX_ITER
+    else:
+        limit = WARM_MAX_ITER if warm else problem.solver.max_iter
+    problem.nlp.add_option("max_iter", min(problem.solver.max_iter, limit))
     problem.nlp.add_option("warm_start_init_point", "yes" if warm else "no")
     problem.nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
     start = time.perf_counter()
