@@ -349,10 +349,11 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
                        f"{outcome['status_message']} ({outcome['iterations']} iterations,"
                        f" {outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
 
-    def run_starts(pairs) -> list[dict]:
+    def run_starts(pairs, rescue: bool = True) -> list[dict]:
         """One solve per guess. With several guesses the limited-memory fallback is kept for
-        when none converges with the exact Hessian: a failed exact solve usually means a
-        poor guess, and the fallback costs far more than the other guesses."""
+        when none converges with the exact Hessian (and ``rescue`` is set): a failed exact
+        solve usually means a poor guess, and the fallback costs far more than the other
+        guesses."""
         done, guesses = [], []
         for strategy, seed in pairs:
             reporter.stage(f"  solving from the {strategy} guess"
@@ -368,7 +369,7 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
             done.append(outcome)
             if outcome["interrupted"]:
                 return done
-        if len(pairs) > 1 and problem.hessian == "exact" and \
+        if rescue and len(pairs) > 1 and problem.hessian == "exact" and \
                 not any(o["converged"] for o in done):
             for k, (failed, guess) in enumerate(zip(done, guesses, strict=True)):
                 done[k] = _with_metrics(problem, _fall_back(problem, guess, None, failed,
@@ -388,8 +389,9 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
         reporter.stage(f"  calibrating w_t to RMS {spec_task.target_rms:.3f} m")
         best, calibration = _calibrate(problem, best, spec_task.target_rms, reporter)
         if len(pairs) > 1 and best["converged"] and not best["interrupted"]:
-            # the starts again at the calibrated w_t, where their objectives compare
-            restarts = run_starts(pairs)
+            # the starts again at the calibrated w_t, where their objectives compare; a
+            # converged optimum is in hand, so failed guesses are not rescued
+            restarts = run_starts(pairs, rescue=False)
             outcomes += restarts
             winner = _best([best, *restarts])
             if winner is not best:
