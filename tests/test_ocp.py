@@ -16,7 +16,13 @@ from nohands.ocp import Reporter, make_task, solve
 from nohands.ocp.guess import GUESSES, initial_guess
 from nohands.ocp.paths import make_path
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
-from nohands.ocp.solve import MAX_CALIBRATION_SOLVES, RMS_AIM, RMS_TOLERANCE
+from nohands.ocp.solve import (
+    MAX_CALIBRATION_SOLVES,
+    RMS_AIM,
+    RMS_TOLERANCE,
+    _at_floor,
+    _other_optima,
+)
 from nohands.parameters import load_parameters
 from nohands.simulate import Simulator
 from nohands.solution import Solution
@@ -88,13 +94,37 @@ def test_starts_are_compared_at_the_calibrated_weight(data_path):
     result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, target_rms=0.15,
                    solver=SolverSpec(starts=2), reporter=QUIET)
     starts, weight = result.record["starts"], result.record["tracking_weight"]
-    assert [s["strategy"] for s in starts] == ["path", "simulated"] * 2
+    assert [s["strategy"] for s in starts[:2]] == ["path", "simulated"] and len(starts) <= 3
     assert {s["tracking_weight"] for s in starts[:2]} == {100.0}
-    calibrated = {s["tracking_weight"] for s in starts[2:]}
-    assert len(calibrated) == 1 and calibrated != {100.0}
-    at_weight = [s["objective"] for s in starts[2:] if s["tracking_weight"] == weight]
+    assert all(s["tracking_weight"] == weight != 100.0 for s in starts[2:])
+    at_weight = [s["objective"] for s in starts[2:] if s["converged"]]
     assert result.converged and result.record["calibrated"]
     assert not at_weight or result.record["objective"] <= min(at_weight) + 1e-12
+
+
+def test_only_distinct_converged_optima_are_solved_again():
+    def start(objective, converged=True):
+        return {"objective": objective, "converged": converged}
+    calibrated = start(1.0)
+    outcomes = [start(1.0), start(1.0 + 1e-9), start(0.5, converged=False), start(1.5),
+                start(1.5 * (1 + 1e-8)), start(2.0)]
+    assert [o["objective"] for o in _other_optima(outcomes, calibrated)] == [1.5, 2.0]
+
+
+def test_calibration_stops_at_an_rms_floor():
+    target = 0.10
+
+    def residual(h):
+        return float(np.log(h["rms_m"] / target))
+
+    def history(*pairs):
+        return [{"tracking_weight": w, "rms_m": r} for w, r in pairs]
+    # Triple-Combi, 19.5 km/h, thesis-2025: two decades for 0.1062 -> 0.1060 m
+    assert _at_floor(history((1e3, 0.1201), (1e4, 0.1062), (1e5, 0.1062), (1e6, 0.1060)),
+                     residual)
+    # Triple-Pin, same speed: flat over one decade, then falling; reached 0.10 at w_t 1.8e4
+    assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191), (1e4, 0.1073)), residual)
+    assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191)), residual)
 
 
 def test_limited_memory_fallback_only_when_no_start_converges(data_path):

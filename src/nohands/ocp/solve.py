@@ -37,6 +37,10 @@ EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way 
 WARM_MAX_ITER = 500  # limited-memory, warm-started (calibration): beyond, w_t is out of reach
 # (Single-Pin at 19.5 km/h spent 546 s in 3000 iterations at w_t = 1e5 and did not converge)
 MAX_CALIBRATION_SOLVES = 12
+RMS_FLOOR_PROGRESS = 0.25  # calibration stops when two decades of w_t took log RMS less than
+# this fraction of the way still to go: the RMS is at a floor the objective does not see
+# (longitudinal lag; Triple-Combi at 19.5 km/h: 0.1062 to 0.1060 m from w_t 1e4 to 1e6)
+SAME_OPTIMUM = 1e-6  # relative objective difference below which two starts found one optimum
 VERIFY_HORIZON = 1.0  # s of forward simulation compared with the collocation trajectory
 
 
@@ -153,6 +157,20 @@ def _best(outcomes: list[dict]) -> dict:
     return min(pool, key=lambda o: o["objective"])
 
 
+def _other_optima(outcomes: list[dict], calibrated: dict) -> list[dict]:
+    """The converged starts whose optima differ from the calibrated one's (objective apart
+    by more than SAME_OPTIMUM, relative), one of each: to be re-solved, warm-started, at the
+    calibrated w_t, where objectives compare. Starts that did not converge are left out: from
+    their guesses the exact Hessian had already lost its way once."""
+    distinct = [calibrated]
+    for outcome in sorted((o for o in outcomes if o["converged"]),
+                          key=lambda o: o["objective"]):
+        if all(abs(outcome["objective"] - d["objective"]) > SAME_OPTIMUM * abs(d["objective"])
+               for d in distinct):
+            distinct.append(outcome)
+    return distinct[1:]
+
+
 def _calibrate(problem: CollocationProblem, first: dict, target: float,
                reporter: Reporter) -> tuple[dict, list[dict]]:
     """Search log(w_t) until the thesis RMS is within RMS_AIM of ``target`` (or the solves run
@@ -194,6 +212,9 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
         loose = [h for h in usable if h["rms_m"] > target]
         tight = [h for h in usable if h["rms_m"] < target]
         if not (loose and tight):
+            if loose and _at_floor(loose, residual):
+                reporter.stage("  the RMS no longer falls with w_t: calibration stops")
+                break
             weight = (max(h["tracking_weight"] for h in loose) * 10.0 if loose else
                       min(h["tracking_weight"] for h in tight) / 10.0)
             run(weight)
@@ -217,6 +238,16 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
         history, key=lambda h: (not h["converged"], abs(h["rms_m"] - target)))
     problem.weight = best["tracking_weight"]
     return best, history
+
+
+def _at_floor(loose: list[dict], residual) -> bool:
+    """Whether the last two decades of w_t (all still too loose) brought the RMS less than
+    RMS_FLOOR_PROGRESS of the remaining way to the target, on log RMS."""
+    decades = sorted(loose, key=lambda h: h["tracking_weight"])[-3:]
+    if len(decades) < 3 or decades[-1]["tracking_weight"] < 99.0 * decades[0]["tracking_weight"]:
+        return False
+    return residual(decades[0]) - residual(decades[-1]) < \
+        RMS_FLOOR_PROGRESS * residual(decades[-1])
 
 
 def _verify(problem: CollocationProblem, free: np.ndarray, simulator, objective: float
@@ -349,9 +380,9 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
                        f"{outcome['status_message']} ({outcome['iterations']} iterations,"
                        f" {outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
 
-    def run_starts(pairs, rescue: bool = True) -> list[dict]:
+    def run_starts(pairs) -> list[dict]:
         """One solve per guess. With several guesses the limited-memory fallback is kept for
-        when none converges with the exact Hessian (and ``rescue`` is set): a failed exact
+        when none converges with the exact Hessian: a failed exact
         solve usually means a poor guess, and the fallback costs far more than the other
         guesses."""
         done, guesses = [], []
@@ -369,7 +400,7 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
             done.append(outcome)
             if outcome["interrupted"]:
                 return done
-        if rescue and len(pairs) > 1 and problem.hessian == "exact" and \
+        if len(pairs) > 1 and problem.hessian == "exact" and \
                 not any(o["converged"] for o in done):
             for k, (failed, guess) in enumerate(zip(done, guesses, strict=True)):
                 done[k] = _with_metrics(problem, _fall_back(problem, guess, None, failed,
@@ -389,9 +420,15 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
         reporter.stage(f"  calibrating w_t to RMS {spec_task.target_rms:.3f} m")
         best, calibration = _calibrate(problem, best, spec_task.target_rms, reporter)
         if len(pairs) > 1 and best["converged"] and not best["interrupted"]:
-            # the starts again at the calibrated w_t, where their objectives compare; a
-            # converged optimum is in hand, so failed guesses are not rescued
-            restarts = run_starts(pairs, rescue=False)
+            restarts = []
+            for other in _other_optima(outcomes, calibration[0]):
+                reporter.stage(f"  the {other['strategy']} guess's optimum again at w_t "
+                               f"{problem.weight:.6g}")
+                restarts.append(dict(_with_metrics(problem, _ipopt(
+                    problem, other["free"], reporter, warm=other, fallback=False)),
+                    strategy=other["strategy"], seed=other["seed"],
+                    tracking_weight=problem.weight))
+                report(restarts[-1])
             outcomes += restarts
             winner = _best([best, *restarts])
             if winner is not best:
