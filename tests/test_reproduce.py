@@ -27,6 +27,8 @@ def test_lane_table_side_by_side(tmp_path):
             for m in MODELS for v, e in zip(DURATIONS, TABLE_3_1[m], strict=True) if e}
     rows[("single-pin", "lane-switch", 8.0, 0.0)] = fake_row({"energy_J": 99.0},
                                                              "not-converged")
+    rows[("single-pin", "lane-switch", 19.5, 0.0)] = fake_row(
+        {"energy_J": 120.0, "calibrated": False}, "not-calibrated")
     files = _lane_table(rows, tmp_path, "table-3.1")
     assert {f.name for f in files} == {"table.md", "table.csv", "figure.png"}
     table = list(csv.reader((tmp_path / "table.csv").open()))
@@ -37,7 +39,11 @@ def test_lane_table_side_by_side(tmp_path):
     assert float(pin[col]) == pytest.approx(1.1 * 6.16)
     assert float(pin[col + 1]) == 6.16 and float(pin[col + 2]) == pytest.approx(0.1)
     assert body["single-torso"][header.index("12 km/h") + 1] == ""  # no thesis value
-    assert "+10%" in (tmp_path / "table.md").read_text()
+    assert float(pin[header.index("19.5 km/h")]) == 120.0
+    assert pin[header.index("not calibrated [km/h]")] == "19.5"
+    assert body["double-pin"][header.index("not calibrated [km/h]")] == ""
+    markdown = (tmp_path / "table.md").read_text()
+    assert "+10%" in markdown and "| 120† |" in markdown
 
 
 def test_spring_fit_minimum(tmp_path):

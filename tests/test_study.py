@@ -51,7 +51,7 @@ def test_study_definition(tmp_path):
 def test_local_pool_sweep_and_export(data_path, tmp_path, capsys):
     study = load_study(write_study(tmp_path, "pool"))
     counts = run_study(study, workers=2, progress=False)
-    assert counts.get("converged", 0) + counts.get("not-converged", 0) == 4
+    assert sum(counts.get(s, 0) for s in FINISHED) == 4
     rows = Store(study.store).rows("pool")
     assert {r["status"] for r in rows} <= set(FINISHED) and len(rows) == 4
     assert all(Path(r["run"], "record.json").is_file() for r in rows)
@@ -101,7 +101,7 @@ def test_dask_cluster_sweep(data_path, tmp_path):
         study = load_study(write_study(tmp_path, "dask"))
         study.cases = study.cases[:2]
         counts = run_study(study, scheduler=f"tcp://127.0.0.1:{port}", progress=False)
-        assert counts.get("converged", 0) + counts.get("not-converged", 0) == 2
+        assert sum(counts.get(s, 0) for s in FINISHED) == 2
         owners = Store(study.store).rows("dask")
         assert all(r["attempts"] == 1 and r["status"] in FINISHED for r in owners)
     finally:

@@ -56,6 +56,7 @@ SPRUNG_CROSSWIND = {  # (energy [J], RMS [m]) at CROSSWIND_SPEEDS, double-combi
     10.0: ((31.87, 0.407), (30.77, 0.452), (22.66, 0.404), (11.44, 0.390), (13.19, 0.368)),
     20.0: ((35.60, 0.485), (31.69, 0.442), (28.96, 0.397), (17.33, 0.376), (18.74, 0.315)),
 }
+MISSED_NOTE = "†: converged, but not calibrated (the RMS missed its target by over 3 mm)."
 TARGETS = ("table-3.1", "table-c.1", "table-3.2", "crosswind", "sprung-lane-switch",
            "sprung-crosswind", "stability", "all")
 
@@ -111,9 +112,12 @@ def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
 
 
 def _value(row: dict | None, key: str) -> float | None:
-    if row is None or row["status"] != "converged" or not row["metrics"]:
+    """A converged case's metric; a ``_Missed`` one if it did not reach its target RMS."""
+    if row is None or row["status"] not in ("converged", "not-calibrated") or \
+            not row["metrics"] or row["metrics"].get(key) is None:
         return None
-    return row["metrics"].get(key)
+    value = float(row["metrics"][key])
+    return _Missed(value) if row["metrics"].get("calibrated") is False else value
 
 
 def _write(folder: Path, title: str, header: list[str], table: list[list], notes: str
@@ -121,6 +125,8 @@ def _write(folder: Path, title: str, header: list[str], table: list[list], notes
     def cell(v):
         if v is None:
             return "-"
+        if isinstance(v, _Missed):
+            return f"{v:.4g}†"
         return f"{v:+.0%}" if isinstance(v, _Relative) else (f"{v:.4g}" if isinstance(
             v, float) else str(v))
 
@@ -140,6 +146,10 @@ class _Relative(float):
     """A relative difference (printed as a percentage)."""
 
 
+class _Missed(float):
+    """A converged case's value whose calibration missed the target RMS (printed with †)."""
+
+
 def _relative(ours: float | None, theirs: float | None):
     if ours is None or theirs is None or theirs == 0:
         return None
@@ -149,7 +159,8 @@ def _relative(ours: float | None, theirs: float | None):
 def _lane_table(rows, folder, target):
     key, thesis = ("energy_J", TABLE_3_1) if target == "table-3.1" else ("avg_torque_Nm",
                                                                          TABLE_C_1)
-    header = ["model"] + [h for v in SPEEDS for h in (f"{v:g} km/h", "thesis", "diff")]
+    header = ["model"] + [h for v in SPEEDS for h in (f"{v:g} km/h", "thesis", "diff")] + [
+        "not calibrated [km/h]"]
     table, curves = [], {}
     for model in MODELS:
         cells, ours_line = [model], []
@@ -157,13 +168,15 @@ def _lane_table(rows, folder, target):
             ours = _value(rows.get((model, "lane-switch", v, 0.0)), key)
             cells += [ours, theirs, _relative(ours, theirs)]
             ours_line.append(ours)
+        cells.append(" ".join(f"{v:g}" for v, ours in zip(SPEEDS, ours_line, strict=True)
+                              if isinstance(ours, _Missed)))
         table.append(cells)
         curves[model] = ours_line
     unit = "J" if key == "energy_J" else "N m"
     title = "Table 3.1: energy" if key == "energy_J" else "Table C.1: average torque"
     files = _write(folder, f"{title} [{unit}], double lane switch, RMS 0.10 m", header,
                    table, "Ours (converged cases only), the thesis' value and the relative "
-                   "difference. Durations as in the thesis.")
+                   f"difference. Durations as in the thesis. {MISSED_NOTE}")
     files.append(_lane_figure(curves, thesis, key, unit, folder / "figure.png"))
     return files
 
@@ -262,7 +275,7 @@ def _sprung_lane_table(rows, folder, target):
         if ours is not None:
             ks.append(k)
             energies.append(ours)
-    note = "Triple pendulum - combi seat, 15 km/h, RMS 0.20 m."
+    note = f"Triple pendulum - combi seat, 15 km/h, RMS 0.20 m. {MISSED_NOTE}"
     near = [(k, e) for k, e in zip(ks, energies, strict=True) if -5 <= k <= 5]
     if len(near) >= 3:
         a, b, _ = np.polyfit(*zip(*near, strict=True), 2)

@@ -3,7 +3,8 @@
 A store is a directory with ``catalogue.sqlite`` and ``runs/<case id>/`` (run folders as
 written by ``Solution.save``). A case's id is a hash of its spec, so the same case is never
 computed twice. Status of a case: ``pending``, ``running`` (claimed by a worker),
-``converged`` and ``not-converged`` (finished: a solve that ran to its end) and ``failed``
+``converged``, ``not-calibrated`` (converged, but the target RMS was missed) and
+``not-converged`` (finished: a solve that ran to its end) and ``failed``
 (an error or an interruption; retried only when asked). The run folder is written before
 its row says finished, and SQLite (WAL journal, immediate transactions) keeps concurrent
 workers safe, so a killed process loses at most the cases it was computing.
@@ -20,7 +21,7 @@ from pathlib import Path
 
 __all__ = ["FINISHED", "Store"]
 
-FINISHED = ("converged", "not-converged")
+FINISHED = ("converged", "not-calibrated", "not-converged")
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS cases (
     id TEXT PRIMARY KEY,

@@ -143,7 +143,8 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
         store.finish(cid, "pending", error="interrupted")
         return {"id": cid, "status": "interrupted"}
     folder = result.save(store.run_folder(cid))
-    status = "converged" if result.converged else "not-converged"
+    status = ("not-converged" if not result.converged else
+              "not-calibrated" if result.record["calibrated"] is False else "converged")
     store.finish(cid, status, {**result.summary(), **result.metrics,
                                **result.record["verification"]},
                  result.record.get("timings"), str(folder))
@@ -169,7 +170,7 @@ def run_study(study: Study, workers: int = 1, scheduler: str | None = None,
         for outcome in _execute(root, todo, workers, scheduler, retry_failed):
             counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1
             bar.update(1)
-            bar.set_postfix(done=counts.get("converged", 0) + counts.get("not-converged", 0),
+            bar.set_postfix(done=sum(counts.get(s, 0) for s in FINISHED),
                             failed=counts.get("failed", 0))
     finally:
         bar.close()
