@@ -34,8 +34,8 @@ MULTIPLIERS = ("mult_g", "mult_x_L", "mult_x_U")
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
 EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way (converged
 # ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
-WARM_MAX_ITER = 500  # limited-memory, warm-started (calibration): beyond, w_t is out of reach
-# (Single-Pin at 19.5 km/h spent 546 s in 3000 iterations at w_t = 1e5 and did not converge)
+WARM_MAX_ITER = 500  # limited-memory, warm-started (calibration with the opty backend): beyond,
+# w_t is out of reach (Single-Pin at 19.5 km/h: 3000 iterations, 546 s, at w_t = 1e5, failed)
 MAX_CALIBRATION_SOLVES = 12
 RMS_FLOOR_PROGRESS = 0.25  # calibration stops when two decades of w_t took log RMS less than
 # this fraction of the way still to go: the RMS is at a floor the objective does not see
@@ -176,8 +176,11 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
     """Search log(w_t) until the thesis RMS is within RMS_AIM of ``target`` (or the solves run
     out, keeping the nearest within RMS_TOLERANCE): factors of 10 until the target is
     bracketed, then the Illinois variant of regula falsi on log RMS against log w_t. Each
-    solve warm-starts from the converged solve nearest in w_t. Energy rises steeply with w_t,
-    so a result anywhere in the band would make energies of neighbouring cases incomparable."""
+    solve warm-starts from the converged solve nearest in w_t, and a solve that does not
+    converge ends the search (no limited-memory re-solve: on the thesis lane switches those
+    cost 100 s each, at w_t >= 1e5, and none reached the target). Energy rises steeply with
+    w_t, so a result anywhere in the band would make energies of neighbouring cases
+    incomparable."""
     history = [_with_metrics(problem, dict(first, tracking_weight=problem.weight))]
 
     def report(entry):
@@ -190,7 +193,8 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
                       key=lambda h: abs(np.log(h["tracking_weight"] / weight)))
         problem.weight = weight
         entry = _with_metrics(problem, _ipopt(problem, nearest["free"], reporter,
-                                              warm=nearest if nearest["converged"] else None))
+                                              warm=nearest if nearest["converged"] else None,
+                                              fallback=False))
         entry["tracking_weight"] = weight
         history.append(entry)
         report(entry)
