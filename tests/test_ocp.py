@@ -139,6 +139,7 @@ def test_limited_memory_fallback_only_when_no_start_converges(data_path):
     assert not stuck.converged and len(starts) == 2
     assert all(s["hessian"] == "limited-memory" and s["exact_attempt"]["iterations"] == 3
                for s in starts)
+    assert all(s["exact_attempt"]["infeasibility"] > 0 for s in starts)
 
 
 @pytest.fixture(scope="module")

@@ -102,6 +102,7 @@ def _ipopt_run(problem: CollocationProblem, guess: np.ndarray, warm: dict | None
     return {"free": free, "status": int(info["status"]),
             "status_message": message.decode() if isinstance(message, bytes) else message,
             "converged": int(info["status"]) in CONVERGED, "objective": float(info["obj_val"]),
+            "infeasibility": float(np.max(np.abs(info["g"]), initial=0.0)),
             "iterations": int(problem.iterations), "hessian": hessian,
             "solve_s": time.perf_counter() - start,
             "interrupted": bool(problem.stop_requested),
@@ -128,8 +129,8 @@ def _fall_back(problem: CollocationProblem, guess: np.ndarray, warm: dict | None
     reporter.stage(f"    exact Hessian: {failed['status_message']} ({failed['iterations']} "
                    "iterations); again with the limited-memory Hessian")
     retry = _ipopt_run(problem, guess, warm, "limited-memory")
-    retry["exact_attempt"] = {k: failed[k] for k in ("status", "status_message",
-                                                     "iterations", "solve_s", "objective")}
+    retry["exact_attempt"] = {k: failed[k] for k in ("status", "status_message", "iterations",
+                                                     "solve_s", "objective", "infeasibility")}
     retry["solve_s"] += failed["solve_s"]
     return retry
 
@@ -386,9 +387,9 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
 
     def run_starts(pairs) -> list[dict]:
         """One solve per guess. With several guesses the limited-memory fallback is kept for
-        when none converges with the exact Hessian: a failed exact
-        solve usually means a poor guess, and the fallback costs far more than the other
-        guesses."""
+        when none converges with the exact Hessian (then guess by guess, the one whose exact
+        attempt ended nearest to feasible first, until one converges): a failed exact solve
+        usually means a poor guess, and the fallback costs far more than the other guesses."""
         done, guesses = [], []
         for strategy, seed in pairs:
             reporter.stage(f"  solving from the {strategy} guess"
@@ -406,8 +407,11 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
                 return done
         if len(pairs) > 1 and problem.hessian == "exact" and \
                 not any(o["converged"] for o in done):
-            for k, (failed, guess) in enumerate(zip(done, guesses, strict=True)):
-                done[k] = _with_metrics(problem, _fall_back(problem, guess, None, failed,
+            # the nearest to feasible first (Triple-Combi, 8 km/h, thesis-2025: the path
+            # guess's re-solve failed after 510 s; the simulated one's converged in 121 s)
+            for k in sorted(range(len(done)), key=lambda k: done[k]["infeasibility"]):
+                failed = done[k]
+                done[k] = _with_metrics(problem, _fall_back(problem, guesses[k], None, failed,
                                                             reporter))
                 done[k].update({key: failed[key] for key in ("strategy", "seed",
                                                              "tracking_weight")})
