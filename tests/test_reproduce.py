@@ -14,12 +14,27 @@ from nohands.reproduce import (
     TABLE_3_1,
     _lane_table,
     _sprung_lane_table,
+    _turn_seeds,
     reproduce,
 )
 
 
-def fake_row(metrics, status="converged"):
-    return {"status": status, "metrics": metrics, "run": None}
+def fake_row(metrics, status="converged", run=None):
+    return {"status": status, "metrics": metrics, "run": run}
+
+
+def test_turn_rechecked_from_a_lower_no_countersteer_optimum():
+    """The no-counter-steer optimum is feasible for the free turn: a lower objective there
+    means the free turn's optimum is a poor local one."""
+    rows = {("single-pin", "turn", None, 0.0): fake_row({"objective": 1.0}),
+            ("single-pin", "turn-no-countersteer", None, 0.0): fake_row({"objective": 2.0}),
+            ("double-pin", "turn", None, 0.0): fake_row({"objective": 3.0}),
+            ("double-pin", "turn-no-countersteer", None, 0.0): fake_row({"objective": 2.0},
+                                                                         run="dp"),
+            ("triple-pin", "turn", None, 0.0): fake_row({"objective": 0.5}, "not-converged"),
+            ("triple-pin", "turn-no-countersteer", None, 0.0): fake_row({"objective": 2.0},
+                                                                         run="tp")}
+    assert _turn_seeds(rows) == {"double-pin": "dp", "triple-pin": "tp"}
 
 
 def test_lane_table_side_by_side(tmp_path):

@@ -15,8 +15,9 @@ from pathlib import Path
 import pytest
 
 from nohands.cli import main
+from nohands.reproduce import _studies
 from nohands.store import FINISHED, Store
-from nohands.study import load_study, make_study, run_study
+from nohands.study import case_id, load_study, make_study, run_study
 
 GRID = """
 name = "{name}"
@@ -46,6 +47,15 @@ def test_study_definition(tmp_path):
     assert len(set(study.ids)) == 2
     with pytest.raises(Exception, match="unknown case keys wheels"):
         make_study("s", {"wheels": [2]})
+
+
+def test_case_ids_of_earlier_stores_stay_valid():
+    """``previous`` came after stores existed: unset, it leaves a case's id as it was
+    (Single-Pin, 19.5 km/h, of ``reproduce table-3.1 --profile thesis-2025``)."""
+    lane = _studies("table-3.1", "thesis-2025", 3, "store")
+    assert "1b8d6506fe3ac3ca" in lane.ids
+    case = dict(lane.cases[0], previous="runs/abc")
+    assert case_id(case) not in lane.ids
 
 
 def test_local_pool_sweep_and_export(data_path, tmp_path, capsys):

@@ -41,6 +41,7 @@ TABLE_C_1 = {  # average torque [N m], thesis Table C.1
     "triple-combi": (4.60, 4.15, 3.60, 2.97, 3.10, 7.84),
     "single-torso": (7.82, 6.74, None, 5.94, None, None),
 }
+TASKS_3_2 = ("turn", "turn-no-countersteer")
 TABLE_3_2 = {  # (energy [J], RMS [m]) with and without counter-steer, thesis Table 3.2
     "single-pin": ((4.50, 0.149), (2.51, 0.123)),
     "double-pin": ((8.37, 0.147), (3.73, 0.127)),
@@ -68,8 +69,7 @@ def _studies(target: str, profile: str, starts: int, store: Path):
         return make_study("lane-switch", {"model": list(MODELS), "speed": list(SPEEDS)},
                           {**common, "task": "lane-switch", "rms": 0.10}, lane, store)
     if target == "table-3.2":
-        return make_study("turn", {"model": list(TABLE_3_2),
-                                   "task": ["turn", "turn-no-countersteer"]},
+        return make_study("turn", {"model": list(TABLE_3_2), "task": list(TASKS_3_2)},
                           {**common, "tracking_weight": 1000.0}, None, store)
     if target == "crosswind":
         return make_study("crosswind", {"speed": list(CROSSWIND)},
@@ -106,9 +106,54 @@ def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
 
     rows = {(r["spec"]["model"], r["spec"]["task"], r["spec"]["speed"], r["spec"]["spring"]):
             r for r in Store(study.store).rows(study.name)}
+    if target == "table-3.2":
+        rows = _recheck_turns(rows, study, workers, scheduler, progress)
     return {"table-3.1": _lane_table, "table-c.1": _lane_table, "table-3.2": _turn_table,
             "crosswind": _crosswind_table, "sprung-lane-switch": _sprung_lane_table,
             "sprung-crosswind": _sprung_crosswind_table}[target](rows, folder, target)
+
+
+def _recheck_turns(rows: dict, study, workers: int, scheduler: str | None,
+                   progress: bool) -> dict:
+    """Turn rows re-checked against the no-counter-steer optimum of the same model, which is
+    feasible for the free turn: where it has the lower objective, the free turn's optimum is
+    a poor local one, and the turn is solved again from it (study ``turn-recheck``); the
+    row with the lower objective is kept, marked ``rechecked``."""
+    from nohands.store import Store
+
+    seeds = _turn_seeds(rows)
+    if not seeds:
+        return rows
+    settings = {k: study.cases[0][k] for k in ("profile", "tracking_weight")}
+    recheck = make_study("turn-recheck", {"model": list(seeds)},
+                         {**settings, "task": "turn", "guess": "previous"},
+                         [{"when": {"model": m}, "previous": run} for m, run in seeds.items()],
+                         study.store)
+    run_study(recheck, workers=workers, scheduler=scheduler, progress=progress)
+    for row in Store(study.store).rows(recheck.name):
+        key = (row["spec"]["model"], "turn", None, 0.0)
+        if _objective(row) is not None and (_objective(rows.get(key)) is None or
+                                            _objective(row) < _objective(rows[key])):
+            rows[key] = {**row, "rechecked": True}
+    return rows
+
+
+def _objective(row: dict | None) -> float | None:
+    if row is None or row["status"] not in ("converged", "not-calibrated"):
+        return None
+    return (row["metrics"] or {}).get("objective")
+
+
+def _turn_seeds(rows: dict) -> dict[str, str]:
+    """Model -> the no-counter-steer run to solve the free turn from, where that optimum has
+    the lower objective (or the free turn has none)."""
+    seeds = {}
+    for model in TABLE_3_2:
+        free, constrained = (rows.get((model, task, None, 0.0)) for task in TASKS_3_2)
+        if _objective(constrained) is not None and (
+                _objective(free) is None or _objective(constrained) < _objective(free)):
+            seeds[model] = constrained["run"]
+    return seeds
 
 
 def _value(row: dict | None, key: str) -> float | None:
@@ -202,18 +247,22 @@ def _lane_figure(curves, thesis, key, unit, path):
 
 def _turn_table(rows, folder, target):
     header = ["model", "task", "energy J", "thesis", "diff", "RMS m", "thesis", "diff",
-              "geometric RMS m", "min steer deg", "bound violation"]
+              "geometric RMS m", "min steer deg", "bound violation", "rechecked"]
     table = []
     for model, (free, constrained) in TABLE_3_2.items():
-        for task, (energy, rms) in (("turn", free), ("turn-no-countersteer", constrained)):
+        for task, (energy, rms) in zip(TASKS_3_2, (free, constrained), strict=True):
             row = rows.get((model, task, None, 0.0))
             e, r = _value(row, "energy_J"), _value(row, "rms_m")
             violation = (row["metrics"] or {}).get("max_bound_violation") if row else None
             table.append([model, task, e, energy, _relative(e, energy), r, rms,
                           _relative(r, rms), _value(row, "rms_geometric_m"),
-                          _value(row, "min_steer_deg"), violation])
+                          _value(row, "min_steer_deg"), violation,
+                          "yes" if row and row.get("rechecked") else ""])
     return _write(folder, "Table 3.2: 90 deg turn, pin seat, w_t = 1000, 5 s", header, table,
-                  "Energy and RMS with and without counter-steering.")
+                  "Energy and RMS with and without counter-steering. Rechecked: the free "
+                  "turn's multi-start optimum had a higher objective than the "
+                  "no-counter-steer one (a feasible point of the free turn), so the free turn "
+                  "was solved again from that optimum and the better of the two is shown.")
 
 
 def _crosswind_table(rows, folder, target):

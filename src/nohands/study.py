@@ -17,7 +17,7 @@ cases and per-case overrides::
 
 Case keys: model, task, speed (km/h), duration (s), nodes, profile, spring (N m/rad), rms (m),
 tracking_weight, guess, starts, seed, method, backend, max_iter, bicycle, rider,
-shift_factor (rad/m).
+shift_factor (rad/m), previous (a run folder, for ``guess = "previous"``).
 """
 from __future__ import annotations
 
@@ -42,14 +42,16 @@ CASE_DEFAULTS = {
     "nodes": None, "profile": "default", "spring": 0.0, "rms": None,
     "tracking_weight": None, "guess": "path", "starts": 1, "seed": 0,
     "method": "backward-euler", "backend": "exact", "max_iter": 3000, "bicycle": "Browser",
-    "rider": "Jason", "shift_factor": None,
+    "rider": "Jason", "shift_factor": None, "previous": None,
 }
 CASE_KEYS = tuple(CASE_DEFAULTS)
+LATER_KEYS = ("previous",)  # hashed only when set, so that earlier stores keep their ids
 
 
 def case_id(case: dict) -> str:
     """Content hash of a case's spec."""
-    return hashlib.sha256(json.dumps(case, sort_keys=True).encode()).hexdigest()[:16]
+    spec = {k: v for k, v in case.items() if not (k in LATER_KEYS and v is None)}
+    return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 
 
 @dataclass
@@ -116,6 +118,7 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
     """Compute one case (in a worker) and record it; returns ``{"id", "status"}``."""
     from nohands.config import SolverSpec
     from nohands.ocp import Reporter, solve
+    from nohands.solution import Solution
     from nohands.units import kmh
 
     store = Store(store_root)
@@ -131,7 +134,8 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
                        bicycle=case["bicycle"], rider=case["rider"],
                        tracking_weight=case["tracking_weight"], target_rms=case["rms"],
                        spring=case["spring"], nodes=case["nodes"], solver=solver,
-                       shift_factor=case["shift_factor"], reporter=Reporter(quiet=True))
+                       shift_factor=case["shift_factor"], reporter=Reporter(quiet=True),
+                       previous=Solution.load(case["previous"]) if case["previous"] else None)
     except KeyboardInterrupt:
         store.finish(cid, "pending", error="interrupted")
         raise
