@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from nohands.errors import InputError, require_choice
+from nohands.store import Store
 from nohands.study import make_study, run_study
 
 __all__ = ["TARGETS", "reproduce"]
@@ -102,8 +103,6 @@ def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
         return _stability(folder, profile)
     study = _studies(target, profile, starts, Path(out) / profile / "store")
     run_study(study, workers=workers, scheduler=scheduler, progress=progress)
-    from nohands.store import Store
-
     rows = {(r["spec"]["model"], r["spec"]["task"], r["spec"]["speed"], r["spec"]["spring"]):
             r for r in Store(study.store).rows(study.name)}
     if target == "table-3.2":
@@ -119,8 +118,6 @@ def _recheck_turns(rows: dict, study, workers: int, scheduler: str | None,
     feasible for the free turn: where it has the lower objective, the free turn's optimum is
     a poor local one, and the turn is solved again from it (study ``turn-recheck``); the
     row with the lower objective is kept, marked ``rechecked``."""
-    from nohands.store import Store
-
     seeds = _turn_seeds(rows)
     if not seeds:
         return rows
@@ -132,16 +129,9 @@ def _recheck_turns(rows: dict, study, workers: int, scheduler: str | None,
     run_study(recheck, workers=workers, scheduler=scheduler, progress=progress)
     for row in Store(study.store).rows(recheck.name):
         key = (row["spec"]["model"], "turn", None, 0.0)
-        if _objective(row) is not None and (_objective(rows.get(key)) is None or
-                                            _objective(row) < _objective(rows[key])):
+        if _lower(row, rows.get(key)):
             rows[key] = {**row, "rechecked": True}
     return rows
-
-
-def _objective(row: dict | None) -> float | None:
-    if row is None or row["status"] not in ("converged", "not-calibrated"):
-        return None
-    return (row["metrics"] or {}).get("objective")
 
 
 def _turn_seeds(rows: dict) -> dict[str, str]:
@@ -150,10 +140,15 @@ def _turn_seeds(rows: dict) -> dict[str, str]:
     seeds = {}
     for model in TABLE_3_2:
         free, constrained = (rows.get((model, task, None, 0.0)) for task in TASKS_3_2)
-        if _objective(constrained) is not None and (
-                _objective(free) is None or _objective(constrained) < _objective(free)):
+        if _lower(constrained, free):
             seeds[model] = constrained["run"]
     return seeds
+
+
+def _lower(row: dict | None, other: dict | None) -> bool:
+    """Whether ``row`` has an objective and ``other`` none or a higher one."""
+    ours, theirs = _value(row, "objective"), _value(other, "objective")
+    return ours is not None and (theirs is None or ours < theirs)
 
 
 def _value(row: dict | None, key: str) -> float | None:

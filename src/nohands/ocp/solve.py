@@ -79,9 +79,12 @@ def _interruptible(problem: CollocationProblem):
         signal.signal(signal.SIGINT, previous)
 
 
-def _ipopt_run(problem: CollocationProblem, guess: np.ndarray, warm: dict | None,
-               hessian: str) -> dict:
-    """One IPOPT run from ``guess`` with the given Hessian (``exact``/``limited-memory``)."""
+def _ipopt(problem: CollocationProblem, guess: np.ndarray, warm: dict | None = None,
+           hessian: str | None = None) -> dict:
+    """One IPOPT run from ``guess`` with the problem's Hessian or ``hessian``
+    (``exact``/``limited-memory``); with ``warm`` (a previous outcome) its multipliers are
+    reused and the barrier starts small, so the solve stays near the previous optimum."""
+    hessian = hessian or problem.hessian
     problem.iterations = 0
     problem.nlp.add_option("hessian_approximation", hessian)
     if hessian == "exact":
@@ -109,26 +112,13 @@ def _ipopt_run(problem: CollocationProblem, guess: np.ndarray, warm: dict | None
             **{key: np.asarray(info[key]) for key in MULTIPLIERS}}
 
 
-def _ipopt(problem: CollocationProblem, guess: np.ndarray, reporter: Reporter,
-           warm: dict | None = None, fallback: bool = True) -> dict:
-    """IPOPT from ``guess``; with ``warm`` (a previous outcome) its multipliers are reused
-    and the barrier starts small, so the solve stays near the previous optimum. When the
-    exact Hessian does not converge and ``fallback`` is set, the same NLP is solved again
-    from ``guess`` with the limited-memory Hessian (see ``_fall_back``)."""
-    outcome = _ipopt_run(problem, guess, warm, problem.hessian)
-    if not fallback or problem.hessian != "exact" or outcome["converged"] or \
-            outcome["interrupted"]:
-        return outcome
-    return _fall_back(problem, guess, warm, outcome, reporter)
-
-
-def _fall_back(problem: CollocationProblem, guess: np.ndarray, warm: dict | None,
-               failed: dict, reporter: Reporter) -> dict:
+def _fall_back(problem: CollocationProblem, guess: np.ndarray, failed: dict,
+               reporter: Reporter) -> dict:
     """``guess`` solved with the limited-memory Hessian after the exact Hessian ``failed``
     (kept in ``exact_attempt``; its time is added)."""
     reporter.stage(f"    exact Hessian: {failed['status_message']} ({failed['iterations']} "
                    "iterations); again with the limited-memory Hessian")
-    retry = _ipopt_run(problem, guess, warm, "limited-memory")
+    retry = _ipopt(problem, guess, hessian="limited-memory")
     retry["exact_attempt"] = {k: failed[k] for k in ("status", "status_message", "iterations",
                                                      "solve_s", "objective", "infeasibility")}
     retry["solve_s"] += failed["solve_s"]
@@ -193,9 +183,8 @@ def _calibrate(problem: CollocationProblem, first: dict, target: float,
         nearest = min((h for h in history if h["converged"]), default=history[-1],
                       key=lambda h: abs(np.log(h["tracking_weight"] / weight)))
         problem.weight = weight
-        entry = _with_metrics(problem, _ipopt(problem, nearest["free"], reporter,
-                                              warm=nearest if nearest["converged"] else None,
-                                              fallback=False))
+        entry = _with_metrics(problem, _ipopt(problem, nearest["free"],
+                                              nearest if nearest["converged"] else None))
         entry["tracking_weight"] = weight
         history.append(entry)
         report(entry)
@@ -386,10 +375,10 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
                        f" {outcome['solve_s']:.1f} s, objective {outcome['objective']:.6g})")
 
     def run_starts(pairs) -> list[dict]:
-        """One solve per guess. With several guesses the limited-memory fallback is kept for
-        when none converges with the exact Hessian (then guess by guess, the one whose exact
-        attempt ended nearest to feasible first, until one converges): a failed exact solve
-        usually means a poor guess, and the fallback costs far more than the other guesses."""
+        """One solve per guess. The limited-memory fallback is kept for when no guess
+        converges with the exact Hessian (then guess by guess, the one whose exact attempt
+        ended nearest to feasible first, until one converges): a failed exact solve usually
+        means a poor guess, and the fallback costs far more than the other guesses."""
         done, guesses = [], []
         for strategy, seed in pairs:
             reporter.stage(f"  solving from the {strategy} guess"
@@ -398,20 +387,18 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
             guesses.append(initial_guess(problem, strategy, seed, previous,
                                          simulator() if strategy == "simulated" else None))
             timings.setdefault("setup_s", time.perf_counter() - started)
-            outcome = _with_metrics(problem, _ipopt(problem, guesses[-1], reporter,
-                                                    fallback=len(pairs) == 1))
+            outcome = _with_metrics(problem, _ipopt(problem, guesses[-1]))
             outcome.update(strategy=strategy, seed=seed, tracking_weight=problem.weight)
             report(outcome)
             done.append(outcome)
             if outcome["interrupted"]:
                 return done
-        if len(pairs) > 1 and problem.hessian == "exact" and \
-                not any(o["converged"] for o in done):
+        if problem.hessian == "exact" and not any(o["converged"] for o in done):
             # the nearest to feasible first (Triple-Combi, 8 km/h, thesis-2025: the path
             # guess's re-solve failed after 510 s; the simulated one's converged in 121 s)
             for k in sorted(range(len(done)), key=lambda k: done[k]["infeasibility"]):
                 failed = done[k]
-                done[k] = _with_metrics(problem, _fall_back(problem, guesses[k], None, failed,
+                done[k] = _with_metrics(problem, _fall_back(problem, guesses[k], failed,
                                                             reporter))
                 done[k].update({key: failed[key] for key in ("strategy", "seed",
                                                              "tracking_weight")})
@@ -432,8 +419,8 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
             for other in _other_optima(outcomes, calibration[0]):
                 reporter.stage(f"  the {other['strategy']} guess's optimum again at w_t "
                                f"{problem.weight:.6g}")
-                restarts.append(dict(_with_metrics(problem, _ipopt(
-                    problem, other["free"], reporter, warm=other, fallback=False)),
+                restarts.append(dict(_with_metrics(problem, _ipopt(problem, other["free"],
+                                                                   other)),
                     strategy=other["strategy"], seed=other["seed"],
                     tracking_weight=problem.weight))
                 report(restarts[-1])
