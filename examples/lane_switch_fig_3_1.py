@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 import nohands
-from nohands.reproduce import DURATIONS, TABLE_3_1
+from nohands.studies.reproduce import DURATIONS, TABLE_3_1
 
 Path("results/examples").mkdir(parents=True, exist_ok=True)
 

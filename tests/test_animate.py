@@ -7,7 +7,7 @@ from PIL import Image
 from nohands.animate import Scene
 from nohands.cli import main
 from nohands.ocp import Reporter, solve
-from nohands.solution import Solution
+from nohands.ocp.solution import Solution
 
 
 @pytest.fixture(scope="module")

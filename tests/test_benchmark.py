@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nohands.analysis.stability import Linearization, eigenvalues_vs_speed
 from nohands.parameters import load_parameters
-from nohands.stability import Linearization, eigenvalues_vs_speed
 
 # Meijaard et al. 2007, Table 2: eigenvalues at v = 0, 1, ..., 10 m/s (four per speed).
 TABLE_2 = {

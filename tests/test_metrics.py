@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from nohands.config import PathSpec, WindSpec
-from nohands.metrics import trajectory_metrics
+from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.paths import make_path
 from nohands.ocp.tasks import wind_force
 

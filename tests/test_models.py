@@ -8,12 +8,12 @@ import time
 import numpy as np
 import pytest
 
+from nohands.analysis.simulate import Simulator
+from nohands.analysis.stability import Linearization
 from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
 from nohands.errors import InputError
 from nohands.model import build_model
 from nohands.parameters import load_parameters
-from nohands.simulate import Simulator
-from nohands.stability import Linearization
 
 BICYCLE_STATES = ("x", "y", "yaw", "roll", "pitch", "rear_wheel", "steer", "front_wheel")
 EXPECTED = {  # rider coordinates and inputs of each named model

@@ -7,15 +7,17 @@ import json
 import numpy as np
 import pytest
 
+from nohands.analysis.simulate import Simulator
 from nohands.cli import main
 from nohands.config import ModelSpec, PathSpec, SolverSpec, parse_model
 from nohands.errors import InputError
-from nohands.metrics import trajectory_metrics
 from nohands.model import build_model
 from nohands.ocp import Reporter, make_task, solve
 from nohands.ocp.guess import GUESSES, initial_guess
+from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.paths import make_path
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
+from nohands.ocp.solution import Solution
 from nohands.ocp.solve import (
     MAX_CALIBRATION_SOLVES,
     RMS_AIM,
@@ -24,8 +26,6 @@ from nohands.ocp.solve import (
     _other_optima,
 )
 from nohands.parameters import load_parameters
-from nohands.simulate import Simulator
-from nohands.solution import Solution
 from nohands.units import kmh
 
 QUIET = Reporter(quiet=True)

@@ -6,7 +6,7 @@ import csv
 import pytest
 
 from nohands.errors import InputError
-from nohands.reproduce import (
+from nohands.studies.reproduce import (
     DURATIONS,
     MODELS,
     SPRINGS,

@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
+from nohands.analysis.seatfit import fit_seat, read_markers
 from nohands.cli import main
 from nohands.errors import InputError
-from nohands.seatfit import fit_seat, read_markers
 
 
 def synthetic_markers(path, factor=6.98, noise=0.0, seed=0):

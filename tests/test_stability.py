@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nohands.analysis.stability import Linearization, eigenvalues_vs_speed, stability
 from nohands.config import ModelSpec, parse_model
 from nohands.errors import InputError
 from nohands.parameters import load_parameters
-from nohands.stability import Linearization, eigenvalues_vs_speed, stability
 
 THESIS_WEAVE, THESIS_CAPSIZE = 5.15, 7.70  # thesis section 1 / Fig. 1.3 (rigid rider)
 

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 
 from nohands.cli import main
-from nohands.reproduce import _studies
-from nohands.store import FINISHED, Store
-from nohands.study import case_id, load_study, make_study, run_study
+from nohands.studies.reproduce import _studies
+from nohands.studies.store import FINISHED, Store
+from nohands.studies.study import case_id, load_study, make_study, run_study
 
 GRID = """
 name = "{name}"

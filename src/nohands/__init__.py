@@ -9,11 +9,11 @@ The public API (loaded on first use, so the command line starts quickly):
 ``build_model``
     the symbolic model, cached on disk (``nohands.model``);
 ``stability``
-    eigenvalues against speed, weave and capsize speeds (``nohands.stability``);
+    eigenvalues against speed, weave and capsize speeds (``nohands.analysis.stability``);
 ``Simulator``
-    forward simulation (``nohands.simulate``);
+    forward simulation (``nohands.analysis.simulate``);
 ``solve``, ``make_task``, ``Solution``
-    hands-free optimal control and its results (``nohands.ocp``, ``nohands.solution``).
+    hands-free optimal control and its results (``nohands.ocp``, ``nohands.ocp.solution``).
 """
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
@@ -30,13 +30,13 @@ _API = {
     "LateralForceSpec": "nohands.config",
     "parse_model": "nohands.config",
     "build_model": "nohands.model",
-    "stability": "nohands.stability",
-    "Simulator": "nohands.simulate",
+    "stability": "nohands.analysis.stability",
+    "Simulator": "nohands.analysis.simulate",
     "solve": "nohands.ocp",
     "make_task": "nohands.ocp",
     "TaskSpec": "nohands.config",
     "SolverSpec": "nohands.config",
-    "Solution": "nohands.solution",
+    "Solution": "nohands.ocp.solution",
 }
 
 __all__ = sorted(_API)

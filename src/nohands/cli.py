@@ -138,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--parquet", metavar="FILE", help="write the table as Parquet")
     results.add_argument("--json", action="store_true", help="print JSON lines")
 
-    from nohands.reproduce import TARGETS
+    from nohands.studies.reproduce import TARGETS
 
     repro = sub.add_parser("reproduce", help="reproduce a thesis table or figure")
     repro.add_argument("target", choices=TARGETS, help="what to reproduce")
@@ -180,7 +180,7 @@ def reference() -> str:
 
 def _cmd_setup(args) -> int:
     from nohands.data import fetch_data
-    from nohands.ipopt import require_ipopt
+    from nohands.ocp.ipopt import require_ipopt
 
     path = fetch_data(force=args.force)
     bicycles = sorted(p.name for p in (path / "bicycles").iterdir() if p.is_dir())
@@ -245,7 +245,7 @@ def _cmd_params(args) -> int:
 
 
 def _cmd_stability(args) -> int:
-    from nohands.stability import stability
+    from nohands.analysis.stability import stability
 
     start, stop, count = args.speeds
     result = stability(args.model, args.bicycle, args.rider, args.profile,
@@ -325,9 +325,9 @@ def _cmd_solve(args) -> int:
 
     from nohands.config import SolverSpec
     from nohands.ocp import Reporter, load_task, make_task, solve
+    from nohands.ocp.solution import Solution
     from nohands.ocp.solve import RMS_TOLERANCE
     from nohands.plots import plot_run
-    from nohands.solution import Solution
     from nohands.units import kmh
 
     if args.rider is None:
@@ -424,7 +424,7 @@ def _fmt(value) -> str:
 
 
 def _cmd_sweep(args) -> int:
-    from nohands.study import load_study, run_study
+    from nohands.studies.study import load_study, run_study
 
     study = load_study(args.study)
     print(f"study {study.name}: {len(study.cases)} cases, store {study.store}",
@@ -436,7 +436,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_results(args) -> int:
-    from nohands.results import export_table, load_rows, print_table
+    from nohands.studies.results import export_table, load_rows, print_table
 
     rows = load_rows(args.study, args.where)
     if args.csv or args.parquet:
@@ -451,7 +451,7 @@ def _cmd_results(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from nohands.reproduce import reproduce
+    from nohands.studies.reproduce import reproduce
 
     files = reproduce(args.target, args.profile, args.workers, args.scheduler, args.starts,
                       args.out, progress=not args.quiet)
@@ -464,7 +464,7 @@ def _cmd_animate(args) -> int:
     from pathlib import Path
 
     from nohands.animate import animate, time_lapse
-    from nohands.solution import Solution
+    from nohands.ocp.solution import Solution
 
     run = Solution.load(args.run)
     out = animate(run, args.out or Path(args.run) / "animation.gif", fps=args.fps)
@@ -474,7 +474,7 @@ def _cmd_animate(args) -> int:
 
 
 def _cmd_fit_seat(args) -> int:
-    from nohands.seatfit import fit_seat, read_markers
+    from nohands.analysis.seatfit import fit_seat, read_markers
 
     result = fit_seat(read_markers(args.markers))
     if args.json:

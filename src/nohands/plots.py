@@ -77,7 +77,7 @@ def _time_series(folder: Path, filename: str, title: str, ylabel: str, times,
 def plot_run(solution, folder: str | Path) -> list[Path]:
     """Figures of a solved run: path against target, bicycle angles, rider angles and seat
     shift, joint torques, cumulative energy and (if present) the lateral force."""
-    from nohands.metrics import JOINT_RATES
+    from nohands.ocp.metrics import JOINT_RATES
     from nohands.ocp.paths import path_of_record
 
     folder = Path(folder)

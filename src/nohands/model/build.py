@@ -11,11 +11,7 @@ package's model source; a corrupted entry is detected and rebuilt.
 """
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 import pickle
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from importlib.metadata import version
@@ -26,6 +22,7 @@ from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.config import ModelSpec
 from nohands.data import cache_dir
+from nohands.files import atomic_write, content_key, is_sealed, seal, source_digest
 
 __all__ = ["Model", "build_model", "model_cache_key"]
 
@@ -86,9 +83,9 @@ def model_cache_key(spec: ModelSpec) -> str:
         "format": CACHE_FORMAT,
         "spec": asdict(spec),
         "versions": {name: version(name) for name in ("sympy", "symbrim")},
-        "source": hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest(),
+        "source": source_digest(*sources),
     }
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+    return content_key(payload)
 
 
 def build_model(spec: ModelSpec | None = None, cache: bool = True) -> Model:
@@ -99,16 +96,14 @@ def build_model(spec: ModelSpec | None = None, cache: bool = True) -> Model:
     """
     spec = spec if spec is not None else ModelSpec()
     path = cache_dir("models") / f"{model_cache_key(spec)}.pkl"
-    if cache and path.is_file():
+    if cache and is_sealed(path):
         model = _load(path)
         if model is not None:
             return model
     data = pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL)
     if cache:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.replace(tmp, path)
+        atomic_write(path, data)
+        seal(path)
     return pickle.loads(data)
 
 

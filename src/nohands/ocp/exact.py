@@ -10,9 +10,7 @@ and k), so both backends pose the same NLP. IPOPT is the same cyipopt build as o
 """
 from __future__ import annotations
 
-import hashlib
 import inspect
-import json
 import os
 import shutil
 import subprocess
@@ -29,6 +27,7 @@ from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
+from nohands.files import content_key, is_sealed, seal
 from nohands.model.build import model_cache_key
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
@@ -101,10 +100,9 @@ def _casadi_functions(model, method: str):
 def _key(model, method: str) -> str:
     payload = {"model": model_cache_key(model.spec), "method": method,
                "format": CODE_FORMAT, "flags": COMPILE_FLAGS,
-               "source": hashlib.sha256(inspect.getsource(_casadi_functions).encode()
-                                        ).hexdigest(),
+               "source": inspect.getsource(_casadi_functions),
                "versions": {name: version(name) for name in ("casadi", "sympy")}}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+    return content_key(payload)
 
 
 def interval_functions(model, method: str = "backward-euler") -> IntervalFunctions:
@@ -116,7 +114,7 @@ def interval_functions(model, method: str = "backward-euler") -> IntervalFunctio
     key = _key(model, method)
     library, patterns = folder / f"{key}.so", folder / f"{key}.npz"
     start, compiled = time.perf_counter(), False
-    if not (library.is_file() and patterns.is_file()):
+    if not is_sealed(library, patterns):
         _generate(model, method, library, patterns)
         compiled = True
     try:
@@ -158,6 +156,7 @@ def _generate(model, method: str, library: Path, patterns: Path) -> None:
                  constants=np.array(constants))
         os.replace(Path(work) / "patterns.npz", patterns)
         os.replace(target, library)
+    seal(library, patterns)
 
 
 class ExactNLP(cyipopt.Problem):

@@ -28,12 +28,12 @@ from scipy import sparse
 from sympy.core.function import AppliedUndef
 from sympy.physics.mechanics import dynamicsymbols
 
+from nohands.analysis.configuration import Constraints
 from nohands.config import SolverSpec, TaskSpec
 from nohands.data import cache_dir
 from nohands.errors import InputError
 from nohands.ocp.paths import make_path
 from nohands.ocp.tasks import RIDER_FINAL, default_bounds, wind_force
-from nohands.upright import Constraints
 
 __all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]
 

@@ -19,11 +19,11 @@ import numpy as np
 
 from nohands.config import LateralForceSpec, ModelSpec, SolverSpec, TaskSpec, parse_model
 from nohands.errors import InputError
-from nohands.metrics import trajectory_metrics
 from nohands.ocp.guess import initial_guess, start_strategies
+from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
+from nohands.ocp.solution import Solution
 from nohands.ocp.tasks import make_task
-from nohands.solution import Solution
 
 __all__ = ["RMS_TOLERANCE", "Reporter", "solve"]
 
@@ -310,10 +310,10 @@ def solve(model: str = "double-combi", task: str | TaskSpec = "lane-switch",
     tracking weight; ``spring`` is the steer spring rate [N m/rad] (profile sign convention);
     ``shift_factor`` [rad/m] replaces the CombiJoint's lean-per-slide factor.
     """
-    from nohands.ipopt import checked_options, require_ipopt
+    from nohands.analysis.simulate import Simulator
     from nohands.model import build_model
+    from nohands.ocp.ipopt import checked_options, require_ipopt
     from nohands.parameters import load_parameters
-    from nohands.simulate import Simulator
 
     reporter = reporter or Reporter()
     solver = solver or SolverSpec()

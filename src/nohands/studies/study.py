@@ -21,9 +21,7 @@ shift_factor (rad/m), previous (a run folder, for ``guess = "previous"``).
 """
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
 import sys
 import tomllib
 import traceback
@@ -33,7 +31,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from nohands.errors import InputError
-from nohands.store import FINISHED, Store
+from nohands.files import content_key
+from nohands.studies.store import FINISHED, Store
 
 __all__ = ["CASE_KEYS", "Study", "case_id", "load_study", "run_case", "run_study"]
 
@@ -51,7 +50,7 @@ LATER_KEYS = ("previous",)  # hashed only when set, so that earlier stores keep 
 def case_id(case: dict) -> str:
     """Content hash of a case's spec."""
     spec = {k: v for k, v in case.items() if not (k in LATER_KEYS and v is None)}
-    return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
+    return content_key(spec, 16)
 
 
 @dataclass
@@ -118,7 +117,7 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
     """Compute one case (in a worker) and record it; returns ``{"id", "status"}``."""
     from nohands.config import SolverSpec
     from nohands.ocp import Reporter, solve
-    from nohands.solution import Solution
+    from nohands.ocp.solution import Solution
     from nohands.units import kmh
 
     store = Store(store_root)

@@ -9,11 +9,7 @@ equations at unit accelerations, in one vectorised call).
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import inspect
-import json
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import version
@@ -25,6 +21,7 @@ from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
+from nohands.files import atomic_write, content_key, is_sealed, seal
 from nohands.model.build import model_cache_key
 
 __all__ = ["Simulation", "Simulator"]
@@ -212,15 +209,13 @@ def _generated(model) -> str:
 def _code(model):
     """The compiled generated functions for ``model``; their source is cached (an unreadable
     entry is generated again)."""
-    key = hashlib.sha256(json.dumps({
-        "model": model_cache_key(model.spec), "sympy": version("sympy"),
-        "generator": inspect.getsource(_generated)}, sort_keys=True).encode()).hexdigest()[:24]
+    key = content_key({"model": model_cache_key(model.spec), "sympy": version("sympy"),
+                       "generator": inspect.getsource(_generated)})
     path = cache_dir("simulator") / f"{key}.py"
-    with contextlib.suppress(OSError, SyntaxError, ValueError):
-        return compile(path.read_text(), str(path), "exec")
+    if is_sealed(path):
+        with contextlib.suppress(OSError, SyntaxError, ValueError):
+            return compile(path.read_text(), str(path), "exec")
     text = _generated(model)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    os.replace(tmp, path)
+    atomic_write(path, text)
+    seal(path)
     return compile(text, str(path), "exec")

@@ -5,7 +5,7 @@ import csv
 from pathlib import Path
 
 from nohands.errors import InputError
-from nohands.store import Store
+from nohands.studies.store import Store
 
 __all__ = ["COLUMNS", "export_table", "load_rows", "print_table"]
 
@@ -17,7 +17,7 @@ COLUMNS = ("id", "study", "status", "model", "task", "speed", "duration", "profi
 def _store_of(target: str | Path) -> tuple[Store, str | None]:
     path = Path(target)
     if path.suffix == ".toml":
-        from nohands.study import load_study
+        from nohands.studies.study import load_study
 
         study = load_study(path)
         return Store(study.store), study.name

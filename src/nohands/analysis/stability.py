@@ -19,8 +19,8 @@ from itertools import pairwise
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
+from nohands.analysis.configuration import Constraints, complex_jacobian
 from nohands.errors import InputError
-from nohands.upright import Constraints, complex_jacobian
 
 __all__ = ["Linearization", "StabilityResult", "eigenvalues_vs_speed", "stability"]
 

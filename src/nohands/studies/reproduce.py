@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from nohands.errors import InputError, require_choice
-from nohands.store import Store
-from nohands.study import make_study, run_study
+from nohands.studies.store import Store
+from nohands.studies.study import make_study, run_study
 
 __all__ = ["TARGETS", "reproduce"]
 
@@ -281,7 +281,7 @@ def _crosswind_table(rows, folder, target):
 def _lean_into_wind(row) -> float | None:
     if row is None or not row["run"]:
         return None
-    from nohands.solution import Solution
+    from nohands.ocp.solution import Solution
 
     run = Solution.load(row["run"]).from_start()
     blowing = run["lateral_force"] > 50.0
@@ -291,8 +291,8 @@ def _lean_into_wind(row) -> float | None:
 def _crosswind_figure(runs, path):
     import matplotlib.pyplot as plt
 
+    from nohands.ocp.solution import Solution
     from nohands.plots import _save
-    from nohands.solution import Solution
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for speed, folder in sorted(runs.items()):
@@ -391,8 +391,8 @@ def _energy_rms_figure(points, path):
 
 
 def _stability(folder: Path, profile: str) -> list[Path]:
+    from nohands.analysis.stability import stability
     from nohands.plots import plot_stability
-    from nohands.stability import stability
 
     result = stability("rigid", profile=profile)
     weave, capsize = result.weave_speed, result.capsize_speed

@@ -1,0 +1,79 @@
+"""Files written safely: atomic writes, content-hash keys and verified cache entries.
+
+Every file nohands writes goes through ``atomic_write`` (a reader sees the old file or the
+whole new one, and a failed write leaves no temporary behind). Cache entries are keyed by
+``content_key`` and sealed: ``seal`` writes the entry's size and SHA-256 beside it, last, and
+``is_sealed`` checks them before the entry is used, so a file cut short (a killed process,
+a full disk) is rebuilt instead of loaded (a truncated shared library crashes the process
+that loads it).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ["atomic_write", "content_key", "is_sealed", "seal", "source_digest"]
+
+
+def atomic_write(path: str | Path, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` atomically (parents created); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = data.encode() if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(payload)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def content_key(payload, length: int = 24) -> str:
+    """Hex SHA-256 of ``payload`` (JSON-serialisable, keys sorted), cut to ``length``."""
+    text = json.dumps(payload, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
+
+
+def source_digest(*paths: str | Path) -> str:
+    """SHA-256 of the concatenated contents of ``paths`` (source files a cache depends on)."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(Path(path).read_bytes())
+    return digest.hexdigest()
+
+
+def _seal_path(path: Path) -> Path:
+    return path.with_name(path.name + ".sha256")
+
+
+def _fingerprint(path: Path) -> str:
+    data = path.read_bytes()
+    return f"{len(data)} {hashlib.sha256(data).hexdigest()}"
+
+
+def seal(*paths: str | Path) -> None:
+    """Record each file's size and checksum beside it (call after the file is complete)."""
+    for path in map(Path, paths):
+        atomic_write(_seal_path(path), _fingerprint(path))
+
+
+def is_sealed(*paths: str | Path) -> bool:
+    """Whether every file exists and matches its seal; a file that does not is removed with
+    its seal, so that the caller rebuilds it."""
+    good = True
+    for path in map(Path, paths):
+        try:
+            good = good and _seal_path(path).read_text() == _fingerprint(path)
+        except OSError:
+            good = False
+    if not good:
+        for path in map(Path, paths):
+            path.unlink(missing_ok=True)
+            _seal_path(path).unlink(missing_ok=True)
+    return good
