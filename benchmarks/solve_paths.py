@@ -22,10 +22,10 @@ from pathlib import Path
 
 PROBLEMS = {
     "single-pin lane switch 14 km/h": [
-        "--model", "single-pin", "--task", "lane-switch", "--speed", "14", "--duration",
+        "--model", "single-pin", "--task", "lane-switch", "--duration",
         "7.8", "--nodes", "390", "--tracking-weight", "57.6"],
     "triple-combi lane switch 14 km/h": [
-        "--model", "triple-combi", "--task", "lane-switch", "--speed", "14", "--duration",
+        "--model", "triple-combi", "--task", "lane-switch", "--duration",
         "7.8", "--nodes", "390", "--tracking-weight", "30"],
     "double-pin 90 deg turn 18 km/h": [
         "--model", "double-pin", "--task", "turn", "--tracking-weight", "1000"],
@@ -63,10 +63,10 @@ def measure(name: str, backend: str, data: str) -> dict:
         "compile_s": cold["timings"].get("codegen_compile_s", 0.0),
         "cold_s": cold["wall_s"], "warm_s": warm["wall_s"],
         "warm_setup_s": warm["timings"]["setup_s"],
-        "iterations": warm["iterations"], "solve_s": warm["timings"]["solve_s"],
-        "objective": warm["objective"], "converged": warm["converged"],
-        "status": warm["status_message"],
-        "violation": warm["max_constraint_violation"],
+        "iterations": warm["outcome"]["iterations"], "solve_s": warm["timings"]["solve_s"],
+        "objective": warm["outcome"]["objective"], "converged": warm["outcome"]["converged"],
+        "status": warm["outcome"]["status_message"],
+        "violation": warm["outcome"]["max_constraint_violation"],
         "energy_J": warm["metrics"]["energy_J"], "rms_m": warm["metrics"]["rms_m"],
     }
     print(json.dumps(row), flush=True)

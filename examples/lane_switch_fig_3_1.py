@@ -22,7 +22,7 @@ for i, model in enumerate(("single-pin", "single-combi")):
     energies = []
     for speed in speeds:
         run = nohands.solve(model, "lane-switch", duration=DURATIONS[speed],
-                            profile="thesis-2025", target_rms=0.10)
+                            profile="thesis-2025", rms=0.10)
         energies.append(run.metrics["energy_J"] if run.converged else float("nan"))
         print(model, speed, energies[-1])
     ax.plot(speeds, energies, "-o", color=f"C{i}", label=f"{model} (nohands)")

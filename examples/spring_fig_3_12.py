@@ -19,7 +19,7 @@ Path("results/examples").mkdir(parents=True, exist_ok=True)
 springs = np.array([-5.0, -2.5, -1.0, 0.0, 1.0, 2.5, 5.0])
 energies = []
 for k in springs:
-    run = nohands.solve("triple-combi", "lane-switch", speed=15 / 3.6, target_rms=0.20,
+    run = nohands.solve("triple-combi", "lane-switch", speed=15 / 3.6, rms=0.20,
                         spring=k, profile="thesis-2025")
     energies.append(run.metrics["energy_J"])
     print(k, energies[-1])

@@ -7,7 +7,7 @@ import numpy as np
 import nohands
 from nohands.plots import plot_stability
 
-result = nohands.analysis.stability("rigid", speeds=np.linspace(0.0, 10.0, 101))
+result = nohands.stability("rigid", speeds=np.linspace(0.0, 10.0, 101))
 print(f"weave {result.weave_speed:.3f} m/s, capsize {result.capsize_speed:.3f} m/s "
       "(thesis: 5.15 and 7.70)")
 print(plot_stability(result, "results/examples/fig_1_3.png"))

@@ -13,19 +13,16 @@ from nohands.config import ModelSpec, PathSpec, SolverSpec, parse_model
 from nohands.errors import InputError
 from nohands.model import build_model
 from nohands.ocp import Reporter, make_task, solve
+from nohands.ocp.attempt import Attempt
+from nohands.ocp.calibrate import MAX_CALIBRATION_SOLVES, RMS_AIM, RMS_TOLERANCE, _at_floor
 from nohands.ocp.guess import GUESSES, initial_guess
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.paths import make_path
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
 from nohands.ocp.solution import Solution
-from nohands.ocp.solve import (
-    MAX_CALIBRATION_SOLVES,
-    RMS_AIM,
-    RMS_TOLERANCE,
-    _at_floor,
-    _other_optima,
-)
+from nohands.ocp.starts import distinct_optima
 from nohands.parameters import load_parameters
+from nohands.spec import RunSpec
 from nohands.units import kmh
 
 QUIET = Reporter(quiet=True)
@@ -39,9 +36,9 @@ def test_task_converges(data_path, task, speed, nodes, profile):
     result = solve("single-pin", task, speed=None if speed is None else kmh(speed),
                    nodes=nodes, profile=profile, reporter=QUIET)
     metrics = result.metrics
-    assert result.converged, result.record["status_message"]
-    assert result.record["max_constraint_violation"] < 1e-6
-    check = result.record["verification"]
+    assert result.converged, result.outcome.status_message
+    assert result.outcome.max_constraint_violation < 1e-6
+    check = result.verification
     assert check["objective_mismatch"] < 1e-9
     assert check["simulation_horizon_s"] > 0.8 and check["simulation_position_error_m"] < 0.5
     assert result["x"][-1] == pytest.approx(make_task(task, speed=1.0).final[0][1], abs=1e-6)
@@ -56,7 +53,7 @@ def test_task_converges(data_path, task, speed, nodes, profile):
 def test_thesis_profile_counts_from_node_2(data_path):
     result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60,
                    profile="thesis-2025", reporter=QUIET)
-    assert result.converged and result.record["first_node"] == 2
+    assert result.converged and result.outcome.first_node == 2
     trimmed = result.from_start()
     assert np.array_equal(trimmed.times, result.times[2:]) and trimmed.states.shape[0] == 58
     radius = load_parameters("Browser", "Jason", "thesis-2025").benchmark["rR"]
@@ -70,72 +67,69 @@ def test_thesis_profile_counts_from_node_2(data_path):
 def test_no_countersteer_bounds_hold(data_path):
     """The constrained turn is hard for the limited-memory solver on coarse grids; whatever it
     returns keeps yaw and steer on the turn's side and is flagged."""
-    result = solve("single-pin", "turn-no-countersteer", nodes=50,
-                   solver=SolverSpec(max_iter=300), reporter=QUIET)
+    result = solve("single-pin", "turn-no-countersteer", nodes=50, max_iter=300,
+                   reporter=QUIET)
     assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8
-    assert result.record["converged"] == (result.record["status"] in (0, 1))
+    assert result.outcome.converged == (result.outcome.status in (0, 1))
 
 
 def test_calibration_reaches_the_target(data_path):
-    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, target_rms=0.15,
+    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, rms=0.15,
                    reporter=QUIET)
-    calibration = result.record["calibration"]
+    calibration, outcome = result.calibration, result.outcome
     assert result.converged and len(calibration) >= 2
     miss = abs(result.metrics["rms_m"] - 0.15)
     assert miss <= RMS_AIM or (len(calibration) == MAX_CALIBRATION_SOLVES and
                                miss <= RMS_TOLERANCE)
-    assert result.record["tracking_weight"] < 100.0  # looser than the task's default w_t
-    assert result.record["target_rms"] == 0.15 and result.record["calibrated"] is True
+    assert outcome.tracking_weight < 100.0  # looser than the task's default w_t
+    assert outcome.target_rms == 0.15 and outcome.calibrated is True
     assert any(abs(c["rms_m"] - 0.15) <= 0.003 and c["tracking_weight"] ==
-               result.record["tracking_weight"] for c in calibration)
+               outcome.tracking_weight for c in calibration)
 
 
 def test_starts_are_compared_at_the_calibrated_weight(data_path):
-    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, target_rms=0.15,
-                   solver=SolverSpec(starts=2), reporter=QUIET)
-    starts, weight = result.record["starts"], result.record["tracking_weight"]
+    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, rms=0.15,
+                   starts=2, reporter=QUIET)
+    starts, weight = result.starts, result.outcome.tracking_weight
     assert [s["strategy"] for s in starts[:2]] == ["path", "simulated"] and len(starts) <= 3
     assert {s["tracking_weight"] for s in starts[:2]} == {100.0}
     assert all(s["tracking_weight"] == weight != 100.0 for s in starts[2:])
     at_weight = [s["objective"] for s in starts[2:] if s["converged"]]
-    assert result.converged and result.record["calibrated"]
-    assert not at_weight or result.record["objective"] <= min(at_weight) + 1e-12
+    assert result.converged and result.outcome.calibrated
+    assert not at_weight or result.outcome.objective <= min(at_weight) + 1e-12
 
 
 def test_only_distinct_converged_optima_are_solved_again():
     def start(objective, converged=True):
-        return {"objective": objective, "converged": converged}
+        return Attempt(np.zeros(1), 0 if converged else -1, "", objective, 0.0, 1, "exact",
+                       0.0, False, {"tracking": 1.0})
     calibrated = start(1.0)
     outcomes = [start(1.0), start(1.0 + 1e-9), start(0.5, converged=False), start(1.5),
                 start(1.5 * (1 + 1e-8)), start(2.0)]
-    assert [o["objective"] for o in _other_optima(outcomes, calibrated)] == [1.5, 2.0]
+    assert [o.objective for o in distinct_optima(outcomes, calibrated)] == [1.5, 2.0]
 
 
 def test_calibration_stops_at_an_rms_floor():
     target = 0.10
 
-    def residual(h):
-        return float(np.log(h["rms_m"] / target))
-
     def history(*pairs):
-        return [{"tracking_weight": w, "rms_m": r} for w, r in pairs]
+        return [Attempt(np.zeros(1), 0, "", 0.0, 0.0, 1, "exact", 0.0, False,
+                        {"tracking": w}, metrics={"rms_m": r}) for w, r in pairs]
     # Triple-Combi, 19.5 km/h, thesis-2025: two decades for 0.1062 -> 0.1060 m
     assert _at_floor(history((1e3, 0.1201), (1e4, 0.1062), (1e5, 0.1062), (1e6, 0.1060)),
-                     residual)
+                     "tracking", target)
     # Triple-Pin, same speed: flat over one decade, then falling; reached 0.10 at w_t 1.8e4
-    assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191), (1e4, 0.1073)), residual)
-    assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191)), residual)
+    assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191), (1e4, 0.1073)), "tracking", target)
+    assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191)), "tracking", target)
 
 
 def test_limited_memory_fallback_only_when_no_start_converges(data_path):
-    two = SolverSpec(starts=2)
-    fine = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, solver=two,
+    fine = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, starts=2,
                  reporter=QUIET)
-    assert all(s["hessian"] == "exact" and "exact_attempt" not in s
-               for s in fine.record["starts"])
-    stuck = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60,
-                  solver=SolverSpec(starts=2, max_iter=3), reporter=QUIET)
-    starts = stuck.record["starts"]
+    assert all(s["hessian"] == "exact" and s["exact_attempt"] is None for s in fine.starts)
+    stuck = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, starts=2,
+                  max_iter=3, reporter=QUIET)
+    starts = stuck.starts
     assert not stuck.converged and len(starts) == 2
     assert all(s["hessian"] == "limited-memory" and s["exact_attempt"]["iterations"] == 3
                for s in starts)
@@ -184,7 +178,7 @@ def test_iteration_limit_is_not_converged(data_path, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 1 and "did not converge" in err and err.count("\n") == 1
     record = json.loads((out / "record.json").read_text())
-    assert record["converged"] is False and record["iterations"] == 3
+    assert record["outcome"]["converged"] is False and record["outcome"]["iterations"] == 3
     loaded = Solution.load(out)
     assert loaded.converged is False and loaded.states.shape == (40, 18)
     assert (out / "path.png").is_file() and (out / "torques.png").is_file()
@@ -197,7 +191,7 @@ def test_unreached_rms_target_is_an_error(data_path, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 1 and "no converged solve reached RMS 0.001" in err and err.count("\n") == 1
     record = json.loads((out / "record.json").read_text())
-    assert record["calibrated"] is False and len(record["calibration"]) >= 2
+    assert record["outcome"]["calibrated"] is False and len(record["calibration"]) >= 2
 
 
 def test_solve_json_and_run_folder(data_path, tmp_path, capsys):
@@ -211,9 +205,12 @@ def test_solve_json_and_run_folder(data_path, tmp_path, capsys):
                 "max_constraint_violation", "min_steer_deg", "min_yaw_deg"):
         assert key in record
     loaded = Solution.load(out)
-    assert loaded.record["metrics"]["energy_J"] == pytest.approx(record["energy_J"])
+    assert loaded.metrics["energy_J"] == pytest.approx(record["energy_J"])
     assert loaded["steer"].shape == (40,) and loaded.input_names == ("seat_torque",)
-    assert loaded.record["versions"]["ipopt"].startswith("3.14")
+    assert loaded.versions["ipopt"].startswith("3.14")
+    assert loaded.spec == RunSpec.from_dict(json.loads((out / "record.json").read_text())
+                                            ["spec"])
+    assert loaded.spec.task.name == "turn" and loaded.spec.task.nodes == 40
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -147,7 +147,7 @@ def _hammer(root: str, ids: list[str], results) -> None:
     mine = []
     for cid in ids:
         if store.claim(cid):
-            store.finish(cid, "converged", {"energy_J": 1.0}, {}, None)
+            store.finish(cid, "converged", metrics={"energy_J": 1.0}, timings={})
             mine.append(cid)
     results.put(mine)
 

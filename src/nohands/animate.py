@@ -30,21 +30,16 @@ class Scene:
     """Point positions (ground frame, z up for drawing) of a solution at its nodes."""
 
     def __init__(self, solution) -> None:
-        from nohands.config import LateralForceSpec, ModelSpec, RiderSpec
         from nohands.model.assembly import assemble
         from nohands.model.values import named_values
         from nohands.parameters import load_parameters
 
-        record = solution.record
-        rider = record["model"]["rider"]
-        spec = ModelSpec(rider=RiderSpec(**rider) if rider else None,
-                         steer_torque=record["model"]["steer_torque"],
-                         lateral_force=LateralForceSpec(**record["model"]["lateral_force"])
-                         if record["model"]["lateral_force"] else None)
-        parameters = load_parameters(record["bicycle"], record["rider"], record["profile"],
-                                     spec.rider)
-        values = named_values(parameters)
-        _, parts = assemble(spec)
+        run = solution.spec
+        subject = run.subject
+        parameters = load_parameters(subject.bicycle, subject.rider, subject.profile,
+                                     run.model.rider)
+        values = named_values(parameters, run.model.rider)
+        _, parts = assemble(run.model)
         bike, root = parts.bicycle, parts.root
         ground = bike.ground.frame
         origin = bike.ground.origin
@@ -55,10 +50,10 @@ class Scene:
             "front_contact": bike.front_tire.contact_point,
             "steer": bike.rear_frame.steer_hub.point,
         }
-        if spec.rider is None:
+        if run.model.rider is None:
             raise InputError("drawing needs a run with a rider")
         points["saddle"] = bike.rear_frame.saddle.point
-        if spec.rider is not None:
+        if run.model.rider is not None:
             lower, upper, head = (root.rider.lower_torso, root.rider.upper_torso,
                                   root.rider.head)
             points.update(seat=lower.point("seat"), torso_joint=upper.point("torso_joint"),
@@ -84,7 +79,7 @@ class Scene:
             self.positions.append(np.asarray(matrix, dtype=float).T * [1.0, 1.0, -1.0])
             self.frames.append((np.asarray(rear_dcm, float), np.asarray(front_dcm, float)))
         self.positions = np.array(self.positions)  # (nodes, points, 3)
-        self.record = record
+        self.spec = run
 
     def point(self, k: int, name: str) -> np.ndarray:
         """Position of a named point at node ``k``."""
@@ -117,9 +112,9 @@ def _draw(ax, scene: Scene, k: int, alpha: float = 1.0, color: str = "k") -> Non
 
 
 def _ground(ax, scene: Scene) -> None:
-    from nohands.ocp.paths import path_of_record
+    from nohands.ocp.paths import make_path
 
-    target = path_of_record(scene.record["task"]).sample(300)
+    target = make_path(scene.spec.task.path).sample(300)
     ax.plot(target[:, 0], target[:, 1], 0.0, "k--", lw=0.8)
 
 

@@ -57,6 +57,61 @@ def _add_subject(parser: argparse.ArgumentParser, model_default: str) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
+def _default(key: str) -> str:
+    from nohands.spec import option_defaults
+
+    value = option_defaults()[key]
+    return f" (default: {value})" if value is not None else ""
+
+
+def _add_solve_options(solve: argparse.ArgumentParser) -> None:
+    """The solve flags: one per entry of ``nohands.spec.OPTIONS`` (defaults from there)."""
+    from nohands.ocp.guess import GUESSES
+    from nohands.ocp.tasks import TASK_NAMES
+
+    solve.add_argument("--model", help=f"rider model: {', '.join(MODEL_NAMES)} or "
+                       f"seat=..,torso=..,neck=..{_default('model')}")
+    solve.add_argument("--bicycle", help=f"bicycle of the data set{_default('bicycle')}")
+    solve.add_argument("--rider", help=f"rider of the data set{_default('rider')}")
+    solve.add_argument("--profile", choices=PROFILES,
+                       help=f"parameter profile{_default('profile')}")
+    what = solve.add_mutually_exclusive_group()
+    what.add_argument("--task", choices=TASK_NAMES, help=f"thesis task{_default('task')}")
+    what.add_argument("--task-file", metavar="TOML", help="a task defined in a TOML file; "
+                      "--speed/--duration/--nodes/--bound apply to it too")
+    timing = solve.add_mutually_exclusive_group()
+    timing.add_argument("--speed", type=float, metavar="KMH",
+                        help="speed [km/h]; the duration is path length / speed")
+    timing.add_argument("--duration", type=float, metavar="S", help="duration [s]")
+    weight = solve.add_mutually_exclusive_group()
+    weight.add_argument("--rms", type=float, metavar="M",
+                        help="calibrate the tracking weight to this thesis RMS [m]")
+    weight.add_argument("--tracking-weight", type=float, metavar="W",
+                        help="tracking weight w_t (default: the task's)")
+    solve.add_argument("--spring", type=float, metavar="K",
+                       help=f"steer spring rate [N m/rad], k > 0 restores{_default('spring')}")
+    solve.add_argument("--nodes", type=int, help="collocation nodes (default: 50 per second)")
+    solve.add_argument("--guess", choices=GUESSES, help=f"initial guess{_default('guess')}")
+    solve.add_argument("--starts", type=int, metavar="K",
+                       help=f"try K initial guesses, keep the best optimum{_default('starts')}")
+    solve.add_argument("--seed", type=int, help=f"seed of random guesses{_default('seed')}")
+    solve.add_argument("--previous", metavar="RUN", help="run folder for --guess previous")
+    solve.add_argument("--method", choices=("backward-euler", "midpoint"),
+                       help=f"collocation method{_default('method')}")
+    solve.add_argument("--backend", choices=BACKENDS,
+                       help="exact: exact Hessian, compiled with CasADi; opty: opty with a "
+                       f"limited-memory Hessian{_default('backend')}")
+    solve.add_argument("--max-iter", type=int, help=f"IPOPT iteration limit{_default('max_iter')}")
+    solve.add_argument("--ipopt", action="append", metavar="KEY=VALUE",
+                       help="an IPOPT option (repeatable)")
+    solve.add_argument("--bound", dest="bounds", action="append", metavar="NAME=LO:HI",
+                       help="override a bound, SI units or degrees with 'deg' (repeatable)")
+    solve.add_argument("--steer-torque", action="store_true", default=None,
+                       help="add a hands-on steer torque input")
+    solve.add_argument("--shift-factor", type=float, metavar="C",
+                       help="CombiJoint lean per slide [rad/m] (default: 6.98; see fit-seat)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``nohands`` command."""
     parser = _Parser(prog="nohands", description="Dynamics and optimal control of riding a "
@@ -77,47 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="steer spring rate k [N m/rad] (default: 0)")
     stab.add_argument("--plot", metavar="FILE", help="write a stability plot (PNG, PDF, SVG)")
 
-    from nohands.ocp.guess import GUESSES
-    from nohands.ocp.tasks import TASK_NAMES
-
     solve = sub.add_parser("solve", help="solve a hands-free optimal-control task")
-    _add_subject(solve, DEFAULT_MODEL)
-    what = solve.add_mutually_exclusive_group()
-    what.add_argument("--task", default="lane-switch", choices=TASK_NAMES,
-                      help="thesis task (default: lane-switch)")
-    what.add_argument("--task-file", metavar="TOML", help="a task defined in a TOML file")
-    solve.add_argument("--speed", type=float, metavar="KMH",
-                       help="speed [km/h]; the duration is path length / speed")
-    solve.add_argument("--duration", type=float, metavar="S", help="duration [s]")
-    weight = solve.add_mutually_exclusive_group()
-    weight.add_argument("--rms", type=float, metavar="M",
-                        help="calibrate the tracking weight to this thesis RMS [m]")
-    weight.add_argument("--tracking-weight", type=float, metavar="W",
-                        help="tracking weight w_t (default: the task's)")
-    solve.add_argument("--spring", type=float, default=0.0, metavar="K",
-                       help="steer spring rate [N m/rad] (default: 0)")
-    solve.add_argument("--nodes", type=int, help="collocation nodes (default: 50 per second)")
-    solve.add_argument("--guess", default="path", choices=GUESSES,
-                       help="initial guess (default: path)")
-    solve.add_argument("--starts", type=int, default=1, metavar="K",
-                       help="try K initial guesses, keep the best optimum (default: 1)")
-    solve.add_argument("--seed", type=int, default=0, help="seed of random guesses")
-    solve.add_argument("--previous", metavar="RUN", help="run folder for --guess previous")
-    solve.add_argument("--method", default="backward-euler",
-                       choices=("backward-euler", "midpoint"), help="collocation method")
-    solve.add_argument("--backend", default="exact", choices=BACKENDS,
-                       help="exact: exact Hessian, compiled with CasADi (default); opty: "
-                       "opty with a limited-memory Hessian")
-    solve.add_argument("--max-iter", type=int, default=3000, help="IPOPT iteration limit")
-    solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
-                       help="an IPOPT option (repeatable)")
-    solve.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
-                       help="override a bound, SI units or degrees with 'deg' (repeatable)")
-    solve.add_argument("--steer-torque", action="store_true",
-                       help="add a hands-on steer torque input")
-    solve.add_argument("--shift-factor", type=float, metavar="C",
-                       help="CombiJoint lean per slide [rad/m] (default: 6.98; see fit-seat)")
+    _add_solve_options(solve)
     solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
+    solve.add_argument("--json", action="store_true", help="print JSON instead of a table")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
 
     sweep = sub.add_parser("sweep", help="run a study (a grid of solve cases), resumable")
@@ -193,10 +211,15 @@ def _cmd_setup(args) -> int:
 
 
 def _cmd_params(args) -> int:
+    import math
+
+    from nohands.config import ModelSpec
+    from nohands.model.assembly import describe
     from nohands.parameters import load_parameters
 
     spec = parse_model(args.model) if args.rider is not None else None
     par = load_parameters(args.bicycle, args.rider, args.profile, spec)
+    variables = describe(ModelSpec(rider=spec))
     bodies = par.bodies()
     rider = par.rider
     record = {
@@ -209,6 +232,11 @@ def _cmd_params(args) -> int:
         "joints": {name: list(p) for name, p in par.joints().items()},
         "rider_mass": par.rider_mass(), "legs_mass": par.legs_mass,
         "steer_spring_sign": par.steer_spring_sign, "benchmark": par.benchmark,
+        "variables": [{"name": v.name, "kind": v.kind, "unit": v.unit,
+                       "lower": v.lower if math.isfinite(v.lower) else None,
+                       "upper": v.upper if math.isfinite(v.upper) else None,
+                       "final": v.final, "dependent": v.dependent, "rate": v.rate,
+                       "owner": v.owner, "description": v.description} for v in variables],
     }
     if rider is not None:
         record.update(
@@ -241,6 +269,15 @@ def _cmd_params(args) -> int:
               f"factor {rider.shift_factor:g} rad/m; joint torque gain {rider.torque_gain:g}")
     sign = "restores (torque -k q7)" if par.steer_spring_sign > 0 else "anti-restores (+k q7)"
     print(f"steer spring: k > 0 {sign}")
+    print(f"variables of model {record['model']} (default bounds, SI; x and y bounded by the "
+          "task's path):")
+    print(f"{'name':<18} {'kind':<11} {'unit':<6} {'lower':>9} {'upper':>9} {'owner':<12} "
+          "description")
+    for v in variables:
+        kind = f"{v.kind}{'*' if v.dependent else ''}"
+        print(f"{v.name:<18} {kind:<11} {v.unit:<6} {v.lower:9.4g} {v.upper:9.4g} "
+              f"{v.owner:<12} {v.description}")
+    print("(* dependent)")
     return 0
 
 
@@ -320,73 +357,73 @@ def _ipopt_options(items: list[str]) -> tuple[tuple[str, object], ...]:
     return tuple(options)
 
 
-def _cmd_solve(args) -> int:
-    from dataclasses import replace
-
-    from nohands.config import SolverSpec
-    from nohands.ocp import Reporter, load_task, make_task, solve
-    from nohands.ocp.solution import Solution
-    from nohands.ocp.solve import RMS_TOLERANCE
-    from nohands.plots import plot_run
+def solve_options(args) -> dict:
+    """The ``nohands.spec`` options of the solve flags (SI: --speed converted from km/h)."""
+    from nohands.spec import OPTIONS
     from nohands.units import kmh
 
-    if args.rider is None:
-        raise InputError("solving needs a rider (hands-free riding is done by the rider)")
-    speed = None if args.speed is None else kmh(args.speed)
-    if args.task_file:
-        task = load_task(args.task_file)
-        if args.nodes is not None:
-            task = replace(task, nodes=args.nodes)
-    else:
-        task = make_task(args.task, speed=speed, duration=args.duration, nodes=args.nodes,
-                         tracking_weight=args.tracking_weight, target_rms=args.rms,
-                         steer_stiffness=args.spring, bounds=_bounds(args.bound))
-    if args.task_file and args.bound:
-        merged = {n: (lo, hi) for n, lo, hi in task.bounds} | _bounds(args.bound)
-        task = replace(task, bounds=tuple((n, lo, hi) for n, (lo, hi) in merged.items()))
-    solver = SolverSpec(method=args.method, backend=args.backend, max_iter=args.max_iter,
-                        options=_ipopt_options(args.ipopt), guess=args.guess,
-                        starts=args.starts, seed=args.seed)
-    previous = Solution.load(args.previous) if args.previous else None
-    result = solve(args.model, task, profile=args.profile, bicycle=args.bicycle,
-                   rider=args.rider, target_rms=args.rms if args.task_file else None,
-                   tracking_weight=args.tracking_weight if args.task_file else None,
-                   solver=solver, steer_torque=args.steer_torque, previous=previous,
-                   shift_factor=args.shift_factor,
-                   reporter=Reporter(quiet=args.quiet or args.json))
-    label = (f"{args.speed:g}kmh" if args.speed is not None else
-             f"{task.duration:g}s")
-    out = args.out or f"results/{result.record['model']['name']}_{task.name}_{label}_" \
-        f"{args.profile}"
-    folder = result.save(out)
+    options = {o.key: getattr(args, o.key) for o in OPTIONS if getattr(args, o.key) is not None}
+    if args.speed is not None:
+        options["speed"] = kmh(args.speed)
+    if args.bounds:
+        options["bounds"] = {name: list(pair) for name, pair in _bounds(args.bounds).items()}
+    if args.ipopt:
+        options["ipopt"] = dict(_ipopt_options(args.ipopt))
+    return options
+
+
+def _run_folder(spec, args) -> str:
+    """results/<model>_<task>_<speed or duration>_<profile>[_k<spring>]."""
+    label = f"{args.speed:g}kmh" if args.speed is not None else f"{spec.task.duration:g}s"
+    spring = spec.subject.steer_stiffness
+    return (f"results/{spec.model.name}_{spec.task.name}_{label}_{spec.subject.profile}"
+            f"{f'_k{spring:g}' if spring else ''}")
+
+
+def _cmd_solve(args) -> int:
+    from nohands.ocp import Reporter, solve
+    from nohands.ocp.calibrate import RMS_TOLERANCE
+    from nohands.plots import plot_run
+    from nohands.spec import run_spec
+
+    spec = run_spec(solve_options(args))
+    result = solve(spec, reporter=Reporter(quiet=args.quiet or args.json))
+    folder = result.save(args.out or _run_folder(spec, args))
     plot_run(result, folder)
-    summary = result.summary()
+    summary, outcome = result.summary(), result.outcome
     if args.json:
         print(json.dumps({**summary, "out": str(folder)}))
     else:
         _print_solution(result, folder)
-    if result.record.get("interrupted"):
+    if outcome.interrupted:
         print("nohands: interrupted; the run reached so far is saved", file=sys.stderr)
         return 130
-    if not result.converged:
-        print(f"nohands: error: the solver did not converge ({summary['status_message']}); "
+    if not outcome.converged:
+        print(f"nohands: error: the solver did not converge ({outcome.status_message}); "
               f"the run is saved in {folder}", file=sys.stderr)
         return 1
-    if result.record.get("calibrated") is False:
-        print(f"nohands: error: no converged solve reached RMS {result.record['target_rms']:g}"
+    if outcome.calibrated is False:
+        print(f"nohands: error: no converged solve reached RMS {outcome.target_rms:g}"
               f" +- {RMS_TOLERANCE:g} m (nearest {summary['rms_m']:.4f} m at w_t "
-              f"{summary['tracking_weight']:.6g}); the run is saved in {folder}",
+              f"{outcome.tracking_weight:.6g}); the run is saved in {folder}",
               file=sys.stderr)
         return 1
     return 0
 
 
+def _weight_note(outcome) -> str:
+    if outcome.calibrated is None:
+        return "w_t"
+    return (f"w_t, {'calibrated' if outcome.calibrated else 'NOT calibrated'} to RMS "
+            f"{outcome.target_rms:g} m")
+
+
 def _print_solution(result, folder) -> None:
     from nohands.units import to_kmh
 
-    record, metrics, timings = result.record, result.metrics, result.record["timings"]
+    outcome, metrics, timings = result.outcome, result.metrics, result.timings
     rows = [
-        ("converged", "yes" if result.converged else "NO", record["status_message"]),
+        ("converged", "yes" if outcome.converged else "NO", outcome.status_message),
         ("energy", f"{metrics['energy_J']:.3f}", "J (|torque x joint rate|)"),
         ("average torque", f"{metrics['avg_torque_Nm']:.3f}", "N m (time mean of sum |r|)"),
         ("torque integral", f"{metrics['torque_integral_Nms']:.3f}", "N m s"),
@@ -394,24 +431,21 @@ def _print_solution(result, folder) -> None:
         ("RMS (geometric)", f"{metrics['rms_geometric_m']:.4f}", "m"),
         ("max deviation", f"{metrics['max_lateral_deviation_m']:.4f}", "m"),
         ("average speed", f"{to_kmh(metrics['avg_speed_ms']):.2f}", "km/h"),
-        ("tracking weight", f"{record['tracking_weight']:.6g}",
-         "w_t" if record.get("calibrated") is None else
-         f"w_t, calibrated to RMS {record['target_rms']:g} m" if record["calibrated"] else
-         f"w_t, NOT calibrated to RMS {record['target_rms']:g} m"),
+        ("tracking weight", f"{outcome.tracking_weight:.6g}", _weight_note(outcome)),
         ("min steer (before turn)", _fmt(metrics["min_steer_deg"]), "deg"),
         ("min yaw (before turn)", _fmt(metrics["min_yaw_deg"]), "deg"),
         ("roll out of turn (peak)", _fmt(metrics["roll_out_peak_deg"]), "deg"),
         ("roll out of turn (time)", _fmt(metrics["roll_out_duration_s"]), "s"),
-        ("iterations", f"{record['iterations']}", f"{record['hessian']} Hessian"),
-        ("objective", f"{record['objective']:.6g}", ""),
-        ("constraint violation", f"{record['max_constraint_violation']:.2e}", "max"),
+        ("iterations", f"{outcome.iterations}", f"{outcome.hessian} Hessian"),
+        ("objective", f"{outcome.objective:.6g}", ""),
+        ("constraint violation", f"{outcome.max_constraint_violation:.2e}", "max"),
         ("times", f"{timings['total_s']:.1f}", f"s total: equations {timings['model_build_s']:.1f},"
          f" problem {timings['problem_s']:.1f} (code/compile "
          f"{timings.get('codegen_compile_s', 0.0):.1f}), IPOPT {timings['solve_s']:.1f}"),
     ]
-    if len(record["starts"]) > 1:
-        spread = [s["objective"] for s in record["starts"] if s["converged"]]
-        rows.append(("starts", f"{len(spread)}/{len(record['starts'])} converged",
+    if outcome.starts_tried > 1:
+        spread = [s["objective"] for s in result.starts if s["converged"]]
+        rows.append(("starts", f"{outcome.starts_converged}/{outcome.starts_tried} converged",
                      f"objectives {min(spread):.6g}..{max(spread):.6g}" if spread else ""))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:

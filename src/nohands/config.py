@@ -8,6 +8,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 
+from nohands.components import JOINT_CHOICES, joint_class
 from nohands.errors import InputError, require_choice
 
 __all__ = ["BACKENDS", "DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES",
@@ -16,12 +17,7 @@ __all__ = ["BACKENDS", "DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILE
 
 PROFILES = ("default", "thesis-2025")
 
-JOINT_CHOICES = {
-    "seat": ("pin", "combi", "weld"),
-    "torso": ("pin", "weld"),
-    "neck": ("pin", "weld"),
-}
-
+# JOINT_CHOICES (place: joint kinds) is a live view of nohands.components' registry.
 MODEL_NAMES = {
     "single-pin": ("pin", "weld", "weld"),
     "single-combi": ("combi", "weld", "weld"),
@@ -41,7 +37,8 @@ FORCE_DIRECTIONS = ("rear_frame_lateral", "ground_lateral")
 
 @dataclass(frozen=True)
 class RiderSpec:
-    """Joint types of the upper body: seat (pin/combi/weld), torso (pin/weld), neck (pin/weld)."""
+    """Joint types of the upper body: seat (pin/combi/weld), torso (pin/weld), neck (pin/weld),
+    or any kind registered with ``nohands.components.register_joint``."""
 
     seat: str = "pin"
     torso: str = "weld"
@@ -60,9 +57,10 @@ class RiderSpec:
 
     @property
     def actuated(self) -> tuple[str, ...]:
-        """Names of the actuated (non-weld) joints, ordered seat, torso, neck."""
-        return tuple(place for place, kind in zip(("seat", "torso", "neck"), self.joints,
-                                                   strict=True) if kind != "weld")
+        """Names of the actuated joints (those with an actuated dof), ordered seat, torso,
+        neck."""
+        return tuple(place for place, kind in zip(JOINT_CHOICES, self.joints, strict=True)
+                     if joint_class(place, kind).actuated_dofs())
 
     @property
     def name(self) -> str:
@@ -114,8 +112,9 @@ def parse_model(text: str) -> RiderSpec:
     if name in MODEL_NAMES:
         return RiderSpec(*MODEL_NAMES[name])
     if "=" not in name:
+        joints = ",".join(f"{place}={'|'.join(kinds)}" for place, kinds in JOINT_CHOICES.items())
         raise InputError(f"unknown model {text!r}; choose one of {', '.join(MODEL_NAMES)} "
-                         "or give joints as seat=pin|combi|weld,torso=pin|weld,neck=pin|weld")
+                         f"or give joints as {joints}")
     joints: dict[str, str] = {}
     for item in name.split(","):
         place, _, kind = (part.strip() for part in item.partition("="))
@@ -205,11 +204,13 @@ class WindSpec:
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """A trajectory-tracking task: path, duration, nodes, weights, constraints, loads.
+    """A trajectory-tracking task: path, duration, nodes, constraints, loads and the task's
+    default objective settings.
 
     ``final`` fixes named states at the last node; ``bounds`` overrides the default bounds of
-    named states or inputs as (name, lower, upper). ``tracking_weight`` is w_t (the control
-    weight w_r is 1); with ``target_rms`` the solve searches w_t to reach that thesis RMS.
+    named states or inputs as (name, lower, upper). ``tracking_weight`` is the task's default
+    w_t and ``target_rms`` its default calibration target; a run's own settings are in
+    ``nohands.spec.ObjectiveSpec``.
     """
 
     name: str
@@ -221,8 +222,6 @@ class TaskSpec:
     final: tuple[tuple[str, float], ...] = ()
     bounds: tuple[tuple[str, float, float], ...] = ()
     wind: WindSpec | None = None
-    steer_stiffness: float = 0.0
-    steer_damping: float = 0.0
 
     def __post_init__(self) -> None:
         _positive("the duration", self.duration)

@@ -75,18 +75,18 @@ def _time_series(folder: Path, filename: str, title: str, ylabel: str, times,
 
 
 def plot_run(solution, folder: str | Path) -> list[Path]:
-    """Figures of a solved run: path against target, bicycle angles, rider angles and seat
-    shift, joint torques, cumulative energy and (if present) the lateral force."""
-    from nohands.ocp.metrics import JOINT_RATES
-    from nohands.ocp.paths import path_of_record
+    """Figures of a solved run: path against target, bicycle angles, rider angles and slides
+    (the rider joints' coordinates, from the model's table of variables), inputs, cumulative
+    energy and (if present) the lateral force."""
+    from nohands.model.assembly import describe
+    from nohands.ocp.paths import make_path
 
     folder = Path(folder)
     solution = solution.from_start()
-    t, record = solution.times, solution.record
-    metrics = record.get("metrics", {})
+    t, spec, metrics = solution.times, solution.spec, solution.metrics
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    target = path_of_record(record["task"]).sample(400)
+    target = make_path(spec.task.path).sample(400)
     ax.plot(target[:, 0], target[:, 1], "k--", lw=1, label="path")
     ax.plot(solution["x"], solution["y"], color="C0", lw=1.6, label="rear contact")
     ax.set_xlabel("x [m]")
@@ -94,7 +94,7 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    ax.set_title(f"{record['model']['name']}, {record['task']['name']}: RMS "
+    ax.set_title(f"{spec.model.name}, {spec.task.name}: RMS "
                  f"{metrics.get('rms_m', float('nan')):.3f} m, energy "
                  f"{metrics.get('energy_J', float('nan')):.2f} J", fontsize=10)
     written = [_save(fig, folder / "path.png")]
@@ -103,12 +103,19 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
         return [(np.rad2deg(solution[n]), n.replace("_", " ")) for n in names
                 if n in solution.state_names]
 
+    variables = describe(spec.model)
+    rider = [v for v in variables if v.kind == "coordinate" and v.owner != "bicycle"
+             and v.name in solution.state_names]
+    rates = {v.name: v.rate for v in variables if v.kind == "input"}
+
     def shift(ax):
-        if "seat_shift" in solution.state_names:
+        slides = [v.name for v in rider if v.unit == "m"]
+        if slides:
             right = ax.twinx()
-            right.plot(t, 100 * solution["seat_shift"], color="C5", ls="--",
-                       label="seat shift")
-            right.set_ylabel("seat shift [cm]")
+            for i, name in enumerate(slides):
+                right.plot(t, 100 * solution[name], color=f"C{5 + i}", ls="--",
+                           label=name.replace("_", " "))
+            right.set_ylabel("slide [cm]")
             right.legend(fontsize=8, loc="lower right")
 
     step = np.concatenate([[0.0], np.diff(t)])
@@ -117,12 +124,12 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
         _time_series(folder, "bicycle.png", "Bicycle", "angle [deg]", t,
                      degrees(("roll", "steer", "yaw"))),
         _time_series(folder, "rider.png", "Rider", "angle [deg]", t,
-                     degrees(("seat_lean", "torso_lean", "neck_lean")), shift),
+                     degrees([v.name for v in rider if v.unit == "rad"]), shift),
         _time_series(folder, "torques.png", "Inputs", "torque [N m]", t,
                      [(solution[n], label) for n, label in inputs]),
         _time_series(folder, "energy.png", "Cumulative energy (|torque x joint rate|)",
                      "energy [J]", t,
-                     [(np.cumsum(np.abs(solution[n] * solution[JOINT_RATES[n]]) * step),
+                     [(np.cumsum(np.abs(solution[n] * solution[rates[n]]) * step),
                        label) for n, label in inputs]),
     ]
     if "lateral_force" in solution.known_names:

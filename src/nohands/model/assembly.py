@@ -1,12 +1,14 @@
 """Wire symbrim components into one system for a ModelSpec (the symbolic tree, no equations)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import symbrim as sb
 import sympy as sm
 from symbrim.bicycle import RigidRearFrameMoore, WhippleBicycleMoore
 
+from nohands.components import PLACES, Dof, Variable, joint_classes, registered_joints
 from nohands.config import ModelSpec
 from nohands.model import rider as rd
 from nohands.model.loads import (
@@ -17,16 +19,67 @@ from nohands.model.loads import (
     SteerTorque,
 )
 
-__all__ = ["Parts", "assemble"]
+__all__ = ["Bicycle", "Parts", "assemble", "declared_variables", "describe"]
 
 GRAVITY = sm.Symbol("g")
-BICYCLE_COORDINATES = ("x", "y", "yaw", "roll", "pitch", "rear_wheel", "steer", "front_wheel")
 
-SEATS = {"pin": rd.PinSeat, "combi": rd.CombiSeat, "weld": rd.WeldSeat}
-TORSO_JOINTS = {"pin": rd.PinTorsoJoint, "weld": rd.WeldTorsoJoint}
-NECKS = {"pin": rd.PinNeck, "weld": rd.WeldNeck}
-LEAN_NAMES = {"seat": "seat_lean", "torso_joint": "torso_lean", "neck": "neck_lean"}
-TORQUE_NAMES = {"seat": "seat_torque", "torso_joint": "torso_torque", "neck": "neck_torque"}
+
+def _angle(name: str, description: str, limit_deg: float = math.inf, **kwargs) -> Dof:
+    limit = math.radians(limit_deg)
+    return Dof(name, "rad", description, -limit, limit, **kwargs)
+
+
+class Bicycle(WhippleBicycleMoore):
+    """The Carvallo-Whipple bicycle (Moore's convention) with its coordinates described; bounds
+    are the thesis' Eq. 2.11 (``x`` and ``y`` are bounded by the task's path)."""
+
+    dofs = (
+        Dof("x", "m", "Rear contact point's position along the ground's x axis.",
+            speed_dependent=True),
+        Dof("y", "m", "Rear contact point's position along the ground's y axis (right).",
+            speed_dependent=True),
+        _angle("yaw", "Yaw angle of the rear frame.", 120.0, speed_dependent=True),
+        _angle("roll", "Roll angle of the rear frame (positive to the right).", 45.0),
+        _angle("pitch", "Pitch angle of the rear frame (set by the holonomic constraint).",
+               dependent=True),
+        _angle("rear_wheel", "Rotation angle of the rear wheel."),
+        _angle("steer", "Steer angle of the front frame (positive to the right).", 75.0),
+        _angle("front_wheel", "Rotation angle of the front wheel.", speed_dependent=True),
+    )
+
+    @classmethod
+    def variables(cls, owner: str = "bicycle") -> tuple[Variable, ...]:
+        """The bicycle's coordinates and speeds."""
+        return tuple(v for dof in cls.dofs for v in dof.variables(owner))
+
+
+BICYCLE_COORDINATES = tuple(dof.name for dof in Bicycle.dofs)
+
+
+def describe(spec: ModelSpec) -> tuple[Variable, ...]:
+    """The table of variables of ``spec``'s model, from its components' declarations (no
+    equations are formed): coordinates and speeds in state order, inputs, known."""
+    found = list(Bicycle.variables())
+    if spec.rider is not None:
+        for name, cls in joint_classes(spec.rider):
+            found += cls.variables(name)
+    if spec.steer_torque:
+        found += [i.variable("steer_torque") for i in SteerTorque.declared_inputs]
+    if spec.lateral_force is not None:
+        found += [k.variable("lateral_force") for k in LateralForce.declared_known]
+    order = ("coordinate", "speed", "input", "known")
+    return tuple(sorted(found, key=lambda v: order.index(v.kind)))
+
+
+def declared_variables() -> tuple[Variable, ...]:
+    """Every variable any registered component declares (names may repeat across joints of
+    one place, e.g. ``seat_lean`` of the pin and the combi seat)."""
+    found = [*Bicycle.variables(),
+             *(i.variable("steer_torque") for i in SteerTorque.declared_inputs),
+             *(k.variable("lateral_force") for k in LateralForce.declared_known)]
+    for place, _, cls in registered_joints():
+        found += cls.variables(PLACES[place])
+    return tuple(found)
 
 
 @dataclass
@@ -44,7 +97,7 @@ class Parts:
 
 def whipple_bicycle() -> WhippleBicycleMoore:
     """Carvallo-Whipple bicycle in Moore's convention with knife-edge, non-slipping wheels."""
-    bicycle = WhippleBicycleMoore("bicycle")
+    bicycle = Bicycle("bicycle")
     bicycle.ground = sb.FlatGround("ground")
     bicycle.rear_frame = RigidRearFrameMoore("rear_frame")
     bicycle.front_frame = sb.RigidFrontFrame("front_frame")
@@ -76,35 +129,36 @@ def assemble(spec: ModelSpec):
         root.rider.lower_torso = rd.LowerTorso("lower_torso")
         root.rider.upper_torso = rd.UpperTorso("upper_torso")
         root.rider.head = rd.Head("head")
-        root.seat = SEATS[spec.rider.seat]("seat")
-        root.rider.torso_joint = TORSO_JOINTS[spec.rider.torso]("torso_joint")
-        root.rider.neck = NECKS[spec.rider.neck]("neck")
+        (seat, seat_cls), (torso, torso_cls), (neck, neck_cls) = joint_classes(spec.rider)
+        root.seat = seat_cls(seat)
+        root.rider.torso_joint = torso_cls(torso)
+        root.rider.neck = neck_cls(neck)
         for conn in (root.seat, root.rider.torso_joint, root.rider.neck):
-            if isinstance(conn, JointTorque.required_parent_type):
-                torque = JointTorque(TORQUE_NAMES[conn.name])
+            torque = None
+            if conn.actuated_dofs():
+                torque = JointTorque(f"{conn.name}_torque")
                 conn.add_load_groups(torque, JointSpringDamper(f"{conn.name}_spring_damper"))
-                joints.append((conn, torque))
+            joints.append((conn, torque))
     root.define_all()
     system = root.to_system()
     system.apply_uniform_gravity(-GRAVITY * bicycle.ground.get_normal(bicycle.ground.origin))
 
-    q, u, names = list(bicycle.q), list(bicycle.u), list(BICYCLE_COORDINATES)
-    q_dep, u_dep = [bicycle.q[4]], [*bicycle.u[:3], bicycle.u[4], bicycle.u[7]]
-    for conn, torque in joints:
-        q.append(conn.q[0])
-        u.append(conn.u[0])
-        names.append(LEAN_NAMES[conn.name])
-        inputs[torque.name] = torque.symbols["T"]
-        if isinstance(conn, rd.CombiSeat):
-            q.append(conn.q[1])
-            u.append(conn.u[1])
-            names.append("seat_shift")
-            q_dep.append(conn.q[1])
-            u_dep.append(conn.u[1])
+    q, u, names, q_dep, u_dep = [], [], [], [], []
+    for conn, torque in [(bicycle, None), *joints]:
+        for dof, qi, ui in zip(conn.dofs, conn.q, conn.u, strict=True):
+            q.append(qi)
+            u.append(ui)
+            names.append(dof.name)
+            if dof.dependent:
+                q_dep.append(qi)
+            if dof.rate_dependent:
+                u_dep.append(ui)
+        if torque is not None:
+            inputs.update(torque.inputs)
     if spec.steer_torque:
-        inputs["steer_torque"] = steer.symbols["T"]
+        inputs[SteerTorque.declared_inputs[0].name] = steer.symbols["T"]
     if spec.lateral_force is not None:
-        known["lateral_force"] = force.symbols["F"]
+        known[LateralForce.declared_known[0].name] = force.symbols["F"]
     system.q_ind = [qi for qi in q if qi not in q_dep]
     system.q_dep = q_dep
     system.u_ind = [ui for ui in u if ui not in u_dep]

@@ -6,11 +6,17 @@ independent speeds (SymPy's ``KanesMethod``, Cramer's rule for the dependent spe
 holonomic constraints at configuration level and the non-holonomic constraints (written in the
 speeds). It does not depend on numbers: ``Model.values(parameters)`` gives them.
 
-Built models are cached on disk by a content hash of the spec, the library versions and this
-package's model source; a corrupted entry is detected and rebuilt.
+``Model.variables`` is the table of the model's variables (coordinates, speeds, inputs, known
+trajectories: name, unit, description, owning component, default bounds and final value),
+made from the components' own declarations; ``Model.constant_table`` describes the constants.
+
+Built models are cached on disk by a content hash of the spec, the library versions and the
+source of this package's model modules and of every module defining a registered component
+(so a joint registered at run time gets its own entries); a corrupted entry is rebuilt.
 """
 from __future__ import annotations
 
+import inspect
 import pickle
 import time
 from dataclasses import asdict, dataclass, field
@@ -20,13 +26,14 @@ from pathlib import Path
 import sympy as sm
 from sympy.physics.mechanics import dynamicsymbols
 
+from nohands.components import Constant, Variable, registered_joints
 from nohands.config import ModelSpec
 from nohands.data import cache_dir
 from nohands.files import atomic_write, content_key, is_sealed, seal, source_digest
 
-__all__ = ["Model", "build_model", "model_cache_key"]
+__all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,6 +54,26 @@ class Model:
     nonholonomic: sm.ImmutableMatrix
     build_seconds: float = 0.0
     from_cache: bool = field(default=False, compare=False)
+    variables: tuple[Variable, ...] = ()
+    constant_table: tuple[Constant, ...] = ()
+
+    def variable(self, name: str) -> Variable:
+        """The variable called ``name``."""
+        for variable in self.variables:
+            if variable.name == name:
+                return variable
+        raise KeyError(f"model {self.spec.name!r} has no variable {name!r}")
+
+    def variables_of(self, kind: str | None = None, owner: str | None = None
+                     ) -> tuple[Variable, ...]:
+        """The variables of ``kind`` and/or ``owner`` (all if neither is given)."""
+        return tuple(v for v in self.variables if kind in (None, v.kind) and
+                     owner in (None, v.owner))
+
+    @property
+    def input_rates(self) -> dict[str, str]:
+        """Each input's rate: the speed whose product with it is its power."""
+        return {v.name: v.rate for v in self.variables_of("input") if v.rate is not None}
 
     @property
     def states(self) -> tuple[sm.Function, ...]:
@@ -78,7 +105,11 @@ class Model:
 
 def model_cache_key(spec: ModelSpec) -> str:
     """Content hash of everything the symbolic model depends on."""
-    sources = sorted(Path(__file__).parent.glob("*.py"))
+    sources = {*Path(__file__).parent.glob("*.py"), Path(inspect.getfile(Constant))}
+    for _, _, cls in registered_joints():
+        sources.update(Path(inspect.getfile(base)) for base in cls.__mro__
+                       if base.__module__.startswith("nohands") or base is cls)
+    sources = sorted(sources)
     payload = {
         "format": CACHE_FORMAT,
         "spec": asdict(spec),
@@ -122,7 +153,7 @@ def _load(path: Path) -> Model | None:
 
 
 def _build(spec: ModelSpec) -> Model:
-    from nohands.model.assembly import assemble
+    from nohands.model.assembly import assemble, describe
 
     start = time.perf_counter()
     system, parts = assemble(spec)
@@ -147,7 +178,42 @@ def _build(spec: ModelSpec) -> Model:
         holonomic=sm.ImmutableMatrix(system.holonomic_constraints),
         nonholonomic=sm.ImmutableMatrix(system.nonholonomic_constraints.xreplace(qdot_to_u)),
         build_seconds=time.perf_counter() - start,
+        variables=_checked(describe(spec), parts),
+        constant_table=_constant_table(parts.root, dynamical, system, parts),
     )
+
+
+def _checked(variables: tuple[Variable, ...], parts) -> tuple[Variable, ...]:
+    """The declared variables, checked against the assembled states and inputs."""
+    names = {kind: [v.name for v in variables if v.kind == kind]
+             for kind in ("coordinate", "speed", "input", "known")}
+    expected = {"coordinate": parts.q_names, "speed": [f"{n}_rate" for n in parts.q_names],
+                "input": list(parts.inputs), "known": list(parts.known)}
+    if names != expected:
+        raise RuntimeError(f"declared variables {names} differ from the model's {expected}")
+    return variables
+
+
+def _components(component):
+    """``component`` and every submodel, connection and load group below it."""
+    yield component
+    for child in (*getattr(component, "submodels", ()), *getattr(component, "connections", ())):
+        yield from _components(child)
+    yield from getattr(component, "load_groups", ())
+
+
+def _constant_table(root, dynamical, system, parts) -> tuple[Constant, ...]:
+    """Name, description and unit (where a component declares it) of every constant."""
+    descriptions, units = {}, {}
+    for component in _components(root):
+        for symbol, text in component.descriptions.items():
+            descriptions.setdefault(getattr(symbol, "name", str(symbol)), text)
+        for key, (_, unit) in getattr(component, "symbol_descriptions", {}).items():
+            if key in component.symbols:
+                units[component.symbols[key].name] = unit
+    symbols = _constants(system, dynamical, parts.inputs, parts.known)
+    return tuple(Constant(s.name, descriptions.get(s.name, ""), units.get(s.name, ""))
+                 for s in sorted(symbols, key=lambda s: s.name))
 
 
 def _constants(system, dynamical, inputs, known) -> set[sm.Symbol]:

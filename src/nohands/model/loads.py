@@ -17,8 +17,9 @@ from symbrim.core import LoadGroupBase
 from sympy import Symbol
 from sympy.physics.mechanics import Force, TorqueActuator, dynamicsymbols
 
+from nohands.components import Dof, Input, Known
 from nohands.config import LateralForceSpec
-from nohands.model.rider import CombiSeat, PinNeck, PinSeat, PinTorsoJoint
+from nohands.model.rider import RiderJointMixin
 
 __all__ = ["JointSpringDamper", "JointTorque", "LateralForce", "SteerSpringDamper",
            "SteerTorque"]
@@ -27,33 +28,67 @@ TORQUE_GAIN = Symbol("rider_torque_gain")
 
 
 class JointTorque(LoadGroupBase):
-    """Actuation torque of a rider joint; the input symbol is named after the load group."""
+    """Actuation torque of each actuated dof of a rider joint, as declared by the joint: input
+    ``dof.input`` about the axis of ``joint.actuation(i)``."""
 
-    required_parent_type = (PinSeat, CombiSeat, PinTorsoJoint, PinNeck)
+    required_parent_type = RiderJointMixin
+
+    @property
+    def descriptions(self) -> dict[object, str]:
+        """Descriptions of the torque inputs."""
+        return {**super().descriptions, **{
+            self.symbols[f"T{dof.tag}"]: dof.input_description or f"Torque on {dof.name}."
+            for dof in self._dofs()}}
+
+    def _dofs(self) -> list[Dof]:
+        return [self.parent.dofs[i] for i in self.parent.actuated_dofs()]
 
     def _define_objects(self) -> None:
-        self.symbols["T"] = dynamicsymbols(self.name)
+        for dof in self._dofs():
+            self.symbols[f"T{dof.tag}"] = dynamicsymbols(dof.input)
 
     def _define_loads(self) -> None:
-        child, parent = self.parent.lean_frames
-        self.system.add_actuators(TorqueActuator(
-            TORQUE_GAIN * self.symbols["T"], self.parent.lean_axis, child, parent))
+        for i in self.parent.actuated_dofs():
+            axis, child, parent = self.parent.actuation(i)
+            torque = TORQUE_GAIN * self.symbols[f"T{self.parent.dofs[i].tag}"]
+            self.system.add_actuators(TorqueActuator(torque, axis, child, parent))
+
+    @property
+    def inputs(self) -> dict[str, object]:
+        """Input symbols by name."""
+        return {dof.input: self.symbols[f"T{dof.tag}"] for dof in self._dofs()}
 
 
 class JointSpringDamper(LoadGroupBase):
-    """Passive stiffness ``k``, damping ``c`` and reference angle ``q_ref`` of a rider joint."""
+    """Passive stiffness ``k``, damping ``c`` and reference angle ``q_ref`` of each actuated
+    dof of a rider joint (constants ``{name}_k{tag}`` ...)."""
 
-    required_parent_type = (PinSeat, CombiSeat, PinTorsoJoint, PinNeck)
+    required_parent_type = RiderJointMixin
+
+    @property
+    def descriptions(self) -> dict[object, str]:
+        """Descriptions of the rates."""
+        found = dict(super().descriptions)
+        for i in self.parent.actuated_dofs():
+            dof = self.parent.dofs[i]
+            found[self.symbols[f"k{dof.tag}"]] = f"Stiffness of the {dof.name}."
+            found[self.symbols[f"c{dof.tag}"]] = f"Damping of the {dof.name}."
+            found[self.symbols[f"q_ref{dof.tag}"]] = f"Reference value of the {dof.name}."
+        return found
 
     def _define_objects(self) -> None:
-        self.symbols.update({name: Symbol(self._add_prefix(name)) for name in ("k", "c", "q_ref")})
+        for i in self.parent.actuated_dofs():
+            tag = self.parent.dofs[i].tag
+            self.symbols.update({f"{name}{tag}": Symbol(self._add_prefix(f"{name}{tag}"))
+                                 for name in ("k", "c", "q_ref")})
 
     def _define_loads(self) -> None:
-        joint = self.parent.lean_joint
-        k, c, q_ref = (self.symbols[name] for name in ("k", "c", "q_ref"))
-        torque = -k * (joint.coordinates[0] - q_ref) - c * joint.speeds[0]
-        child, parent = self.parent.lean_frames
-        self.system.add_actuators(TorqueActuator(torque, self.parent.lean_axis, child, parent))
+        for i in self.parent.actuated_dofs():
+            tag = self.parent.dofs[i].tag
+            k, c, q_ref = (self.symbols[f"{name}{tag}"] for name in ("k", "c", "q_ref"))
+            torque = -k * (self.parent.q[i] - q_ref) - c * self.parent.u[i]
+            axis, child, parent = self.parent.actuation(i)
+            self.system.add_actuators(TorqueActuator(torque, axis, child, parent))
 
 
 class _SteerLoad(LoadGroupBase):
@@ -82,6 +117,9 @@ class SteerSpringDamper(_SteerLoad):
 class SteerTorque(_SteerLoad):
     """Hands-on steer torque input (not in the thesis; for comparison with steering)."""
 
+    declared_inputs = (Input("steer_torque", "N m", "Hands-on steer torque on the front frame "
+                             "about the steer axis (positive steers right).", rate="steer_rate"),)
+
     def _define_objects(self) -> None:
         self.symbols["T"] = dynamicsymbols(self.name)
 
@@ -94,6 +132,8 @@ class LateralForce(LoadGroupBase):
     """A lateral force ``F(t)`` (a known trajectory, e.g. crosswind) at a point of the bicycle."""
 
     required_parent_type = WhippleBicycle
+    declared_known = (Known("lateral_force", "N", "Lateral force (e.g. crosswind) on the "
+                            "bicycle, to the right."),)
 
     def __init__(self, name: str, spec: LateralForceSpec) -> None:
         super().__init__(name)

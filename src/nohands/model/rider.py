@@ -13,10 +13,16 @@ Joints:
 * torso joint (lower to upper torso) and neck (upper torso to head): ``Pin*`` about the body's
   x axis tilted by ``axis_tilt`` about y, or ``Weld*``.
 
-Every pin joint exposes ``lean_joint``, ``lean_axis`` and ``lean_frames`` (child, parent) so
-the load groups in ``nohands.model.loads`` can actuate and damp any of them.
+Every joint is a ``RiderJointMixin``: it declares its dofs (any number; names, units,
+default bounds), gives ``actuation(i)`` (axis, child frame, parent frame) for each actuated
+dof, so the load groups in ``nohands.model.loads`` can actuate and damp it, and gives its
+constants' values (``parameter_values``). The joints are registered by place and kind in
+``nohands.components``.
 """
 from __future__ import annotations
+
+import math
+from typing import ClassVar
 
 from symbrim.bicycle import WhippleBicycle
 from symbrim.brim import SideLeanSeat
@@ -45,9 +51,11 @@ from sympy.physics.mechanics import (
     inertia,
 )
 
+from nohands.components import Dof, Variable
+
 __all__ = ["BicycleRiderLean", "CombiSeat", "Head", "LeanRider", "LowerTorso", "NeckBase",
-           "PinNeck", "PinSeat", "PinTorsoJoint", "TorsoJointBase", "UpperTorso", "WeldNeck",
-           "WeldSeat", "WeldTorsoJoint"]
+           "PinNeck", "PinSeat", "PinTorsoJoint", "RiderJointMixin", "TorsoJointBase",
+           "UpperTorso", "WeldNeck", "WeldSeat", "WeldTorsoJoint"]
 
 
 class _SegmentMixin:
@@ -125,8 +133,64 @@ class Head(_SegmentMixin, NewtonianBodyMixin, ModelBase):
     point_names = ("neck", "top")
 
 
-class _LeanJointMixin:
-    """Interface of a one-degree-of-freedom pin joint for the joint load groups."""
+class RiderJointMixin:
+    """A rider joint that describes itself: its dofs, their loads and its parameter values.
+
+    ``dofs`` lists the joint's degrees of freedom in the order of ``q`` and ``u``. Each
+    actuated dof gets a torque and a spring-damper about the axis ``actuation(i)`` gives.
+    ``place`` keys the joint's stiffness and damping in ``RiderParameters``.
+    """
+
+    place: ClassVar[str] = ""
+    dofs: ClassVar[tuple[Dof, ...]] = ()
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {}  # name: (description, unit)
+
+    @classmethod
+    def variables(cls, owner: str) -> tuple[Variable, ...]:
+        """The joint's variables (coordinates, speeds, inputs), as ``owner``."""
+        return tuple(v for dof in cls.dofs for v in dof.variables(owner))
+
+    @classmethod
+    def actuated_dofs(cls) -> tuple[int, ...]:
+        """Indices (into ``q``/``u``) of the actuated dofs."""
+        return tuple(i for i, dof in enumerate(cls.dofs) if dof.actuated)
+
+    @classmethod
+    def parameter_values(cls, rider, name: str) -> dict[str, float]:
+        """Values of the joint's constants for ``rider`` (``RiderParameters``), by symbol
+        name, the joint being called ``name``: its spring-dampers and ``_joint_values``."""
+        values = {}
+        for i in cls.actuated_dofs():
+            tag = cls.dofs[i].tag
+            values[f"{name}_spring_damper_k{tag}"] = rider.stiffness[cls.place]
+            values[f"{name}_spring_damper_c{tag}"] = rider.damping[cls.place]
+            values[f"{name}_spring_damper_q_ref{tag}"] = 0.0
+        values.update({f"{name}_{key}": value
+                       for key, value in cls._joint_values(rider).items()})
+        return {key: float(value) for key, value in values.items()}
+
+    @classmethod
+    def _joint_values(cls, rider) -> dict[str, float]:
+        """Values of the joint's own symbols (``symbols`` keys) for ``rider``."""
+        return {}
+
+    @property
+    def descriptions(self) -> dict[object, str]:
+        """Descriptions of the joint's coordinates, speeds and symbols."""
+        found = dict(super().descriptions)
+        for dof, q, u in zip(self.dofs, self.q, self.u, strict=False):
+            found[q] = dof.description
+            found[u] = f"Rate of the {dof.name}."
+        for key, (text, _) in self.symbol_descriptions.items():
+            if key in self.symbols:
+                found[self.symbols[key]] = text
+        return found
+
+    def actuation(self, index: int) -> tuple[Vector, ReferenceFrame, ReferenceFrame]:
+        """(axis, child frame, parent frame) of the torque on actuated dof ``index``."""
+        if index != 0:
+            raise NotImplementedError(f"{type(self).__name__} has no actuated dof {index}")
+        return (self.lean_axis, *self.lean_frames)
 
     @property
     def lean_joint(self) -> PinJoint:
@@ -144,8 +208,28 @@ class _LeanJointMixin:
         return self._lean_frames
 
 
-class PinSeat(_LeanJointMixin, SideLeanSeat):
+def _lean(name: str, where: str, limit_deg: float) -> Dof:
+    """An actuated lean dof (rotation about the joint's lean axis), final value zero."""
+    return Dof(name, "rad", f"Lean angle of the {where}.", -math.radians(limit_deg),
+               math.radians(limit_deg), final=0.0, actuated=True,
+               input=name.replace("_lean", "_torque"),
+               input_description=f"Muscle torque leaning the {where}.")
+
+
+_ALPHA = ("Pitch of the rider frames (and the seat lean axis) w.r.t. the rear frame.", "rad")
+_TILT = ("Tilt of the lean axis about the y axis of the body below.", "rad")
+
+
+class PinSeat(RiderJointMixin, SideLeanSeat):
     """symbrim's side-lean seat about the lower torso's ``seat`` point."""
+
+    place = "seat"
+    dofs = (_lean("seat_lean", "lower torso on the saddle", 45.0),)
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"alpha": _ALPHA}
+
+    @classmethod
+    def _joint_values(cls, rider) -> dict[str, float]:
+        return {"alpha": rider.frame_pitch}
 
     def _define_kinematics(self) -> None:
         self.pelvis_interpoint = self.pelvis.point("seat")
@@ -155,8 +239,20 @@ class PinSeat(_LeanJointMixin, SideLeanSeat):
         self._lean_frames = (self.pelvis.frame, self.rear_frame.saddle.frame)
 
 
-class CombiSeat(_LeanJointMixin, SeatBase):
+class CombiSeat(RiderJointMixin, SeatBase):
     """Lateral slide along the saddle plus lean, coupled holonomically (the CombiJoint)."""
+
+    place = "seat"
+    dofs = (_lean("seat_lean", "lower torso on the saddle", 45.0),
+            Dof("seat_shift", "m", "Lateral slide of the lower torso along the saddle.",
+                -0.1, 0.1, dependent=True))
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {
+        "alpha": _ALPHA,
+        "shift_factor": ("CombiJoint coupling: lean angle per unit of slide.", "rad/m")}
+
+    @classmethod
+    def _joint_values(cls, rider) -> dict[str, float]:
+        return {"alpha": rider.frame_pitch, "shift_factor": rider.shift_factor}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -191,8 +287,15 @@ class CombiSeat(_LeanJointMixin, SeatBase):
             self.symbols["shift_factor"] * self.q[1] - self.q[0])
 
 
-class WeldSeat(SeatBase):
+class WeldSeat(RiderJointMixin, SeatBase):
     """Lower torso welded to the saddle, pitched by ``alpha`` like the other seats' frames."""
+
+    place = "seat"
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"alpha": _ALPHA}
+
+    @classmethod
+    def _joint_values(cls, rider) -> dict[str, float]:
+        return {"alpha": rider.frame_pitch}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -209,8 +312,10 @@ class WeldSeat(SeatBase):
             saddle.point, self.pelvis.point("seat"), interframe))
 
 
-class _PinBetween(_LeanJointMixin):
+class _PinBetween(RiderJointMixin):
     """Pin joint from ``parent_body`` to ``child_body`` at their ``point_name`` points."""
+
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -231,7 +336,7 @@ class _PinBetween(_LeanJointMixin):
         self.system.add_joints(self._lean_joint)
 
 
-class _WeldBetween:
+class _WeldBetween(RiderJointMixin):
     """Weld from ``parent_body`` to ``child_body`` at their ``point_name`` points."""
 
     def _define_objects(self) -> None:
@@ -265,9 +370,18 @@ class TorsoJointBase(SacrumBase):
 class PinTorsoJoint(_PinBetween, TorsoJointBase):
     """Lean of the upper torso relative to the lower torso."""
 
+    place = "torso"
+    dofs = (_lean("torso_lean", "upper torso relative to the lower torso", 45.0),)
+
+    @classmethod
+    def _joint_values(cls, rider) -> dict[str, float]:
+        return {"axis_tilt": rider.torso_axis_tilt}
+
 
 class WeldTorsoJoint(_WeldBetween, TorsoJointBase):
     """Upper torso welded to the lower torso."""
+
+    place = "torso"
 
 
 class NeckBase(ConnectionBase):
@@ -295,9 +409,18 @@ class NeckBase(ConnectionBase):
 class PinNeck(_PinBetween, NeckBase):
     """Lean of the head relative to the upper torso at the acromion level."""
 
+    place = "neck"
+    dofs = (_lean("neck_lean", "head relative to the upper torso", 60.0),)
+
+    @classmethod
+    def _joint_values(cls, rider) -> dict[str, float]:
+        return {"axis_tilt": rider.neck_axis_tilt}
+
 
 class WeldNeck(_WeldBetween, NeckBase):
     """Head welded to the upper torso."""
+
+    place = "neck"
 
 
 class LeanRider(ModelBase):

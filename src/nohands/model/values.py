@@ -3,21 +3,24 @@
 The bicycle's Meijaard (benchmark) parameters are converted to Moore's with
 ``dtk.bicycle.benchmark_to_moore``; the rider's segments and joint points, given in the
 benchmark frame, are expressed in the rider bodies' frames (the rear frame at its upright
-pitch, rotated by ``frame_pitch`` about y).
+pitch, rotated by ``frame_pitch`` about y). Each rider joint gives its own constants' values
+(``parameter_values``: spring-dampers, axis tilts, seat pitch, CombiJoint factor).
 """
 from __future__ import annotations
 
 import numpy as np
 from dtk.bicycle import benchmark_to_moore
 
+from nohands.components import PLACES, joint_classes, registered_joints
 from nohands.errors import InputError
 from nohands.parameters import Parameters, Segment, pitch_dcm
 
 __all__ = ["constant_values", "named_values"]
 
 
-def named_values(parameters: Parameters) -> dict[str, float]:
-    """Values of every constant nohands' models can contain, by symbol name."""
+def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
+    """Values of every constant nohands' models can contain, by symbol name; the joints'
+    are those of ``rider_spec`` (a ``RiderSpec``; default: every registered joint)."""
     bench = parameters.benchmark
     moore = benchmark_to_moore(bench)
     values = {
@@ -61,13 +64,13 @@ def named_values(parameters: Parameters) -> dict[str, float]:
             values[f"{body}_{name}_x"], values[f"{body}_{name}_z"] = offset[0], offset[2]
     values.update(lower_torso_hip_width=rider.hip_width,
                   upper_torso_shoulder_width=rider.shoulder_width,
-                  seat_alpha=rider.frame_pitch, seat_shift_factor=rider.shift_factor,
-                  torso_joint_axis_tilt=rider.torso_axis_tilt,
-                  neck_axis_tilt=rider.neck_axis_tilt, rider_torque_gain=rider.torque_gain)
-    for joint, prefix in (("seat", "seat"), ("torso", "torso_joint"), ("neck", "neck")):
-        values[f"{prefix}_spring_damper_k"] = rider.stiffness[joint]
-        values[f"{prefix}_spring_damper_c"] = rider.damping[joint]
-        values[f"{prefix}_spring_damper_q_ref"] = 0.0
+                  rider_torque_gain=rider.torque_gain)
+    if rider_spec is not None:
+        joints = joint_classes(rider_spec)
+    else:
+        joints = [(PLACES[place], cls) for place, _, cls in registered_joints()]
+    for name, cls in joints:
+        values.update(cls.parameter_values(rider, name))
     return {name: float(value) for name, value in values.items()}
 
 
@@ -83,7 +86,7 @@ def constant_values(model, parameters: Parameters) -> dict:
     if (model.spec.rider is None) != (parameters.rider is None):
         need = "without" if model.spec.rider is None else "with"
         raise InputError(f"model {model.spec.name!r} needs parameters {need} a rider")
-    values = named_values(parameters)
+    values = named_values(parameters, model.spec.rider)
     missing = [s.name for s in model.constants if s.name not in values]
     if missing:
         raise InputError(f"no values for the model constants {', '.join(missing)}")

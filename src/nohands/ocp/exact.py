@@ -208,7 +208,7 @@ class ExactNLP(cyipopt.Problem):
         """Unique lower-triangle entries of the Lagrangian's Hessian, and for each
         contribution (dynamics, then objective) the slot it adds to."""
         a, b = self._columns[f.hess_rows].ravel(), self._columns[f.hess_cols].ravel()
-        obj_rows, obj_cols = self.problem.objective_hessian_structure()
+        obj_rows, obj_cols = self.problem.cost.hessian_structure()
         rows = np.concatenate([np.maximum(a, b), obj_rows])
         cols = np.concatenate([np.minimum(a, b), obj_cols])
         unique, slots = np.unique(rows * self.num_free + cols, return_inverse=True)
@@ -222,10 +222,10 @@ class ExactNLP(cyipopt.Problem):
 
     # --- evaluation --------------------------------------------------------------------------
     def objective(self, free):
-        return self.problem.objective(free)
+        return self.problem.cost.value(free, self.problem.weights)
 
     def gradient(self, free):
-        return self.problem.gradient(free)
+        return self.problem.cost.gradient(free, self.problem.weights)
 
     def constraints(self, free):
         residual = self._residual(free[self._columns], self._known,
@@ -241,8 +241,8 @@ class ExactNLP(cyipopt.Problem):
         lam = np.asarray(lagrange)[:self.n_eq * self.intervals].reshape(self.n_eq, -1)
         values = self._hessian(free[self._columns], self._known, self._constants,
                                self.problem.interval, lam).full()
-        contributions = np.concatenate([
-            values.ravel(), obj_factor * self.problem.objective_hessian_values(free)])
+        objective = self.problem.cost.hessian_values(free, self.problem.weights)
+        contributions = np.concatenate([values.ravel(), obj_factor * objective])
         return np.bincount(self._hess_slots, weights=contributions,
                            minlength=len(self._hess_structure[0]))
 

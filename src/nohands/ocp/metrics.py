@@ -1,10 +1,11 @@
 """Metrics of a trajectory (thesis section 2.5 and SPEC section 4), all by name.
 
 * ``energy_J``: sum over inputs and nodes of ``|r_i omega_i| dt`` (Eq. 2.9b), ``omega_i`` the
-  rate of the actuated joint; ``avg_torque_Nm``: time average of ``sum_i |r_i|`` (what thesis
-  Table C.1 reports); ``torque_integral_Nms``: its integral. With the ``h`` convention the
-  sum runs over nodes 1..N-1 with dt = h (the backward-Euler quadrature); the reference code
-  summed all N nodes with dt = duration/N.
+  input's rate (the speed its component declares, e.g. ``seat_lean_rate`` for
+  ``seat_torque``; ``Model.input_rates``); ``avg_torque_Nm``: time average of
+  ``sum_i |r_i|`` (what thesis Table C.1 reports); ``torque_integral_Nms``: its integral.
+  With the ``h`` convention the sum runs over nodes 1..N-1 with dt = h (the backward-Euler
+  quadrature); the reference code summed all N nodes with dt = duration/N.
 * ``rms_m``: RMS distance from the rear contact at node k to the k-th of N reference points
   on the path (Eq. 2.8, includes longitudinal lag); ``rms_geometric_m``: RMS distance to
   the nearest point of the path; ``max_lateral_deviation_m``: the largest of those.
@@ -20,10 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["JOINT_RATES", "trajectory_metrics"]
+__all__ = ["declared_rates", "trajectory_metrics"]
 
-JOINT_RATES = {"seat_torque": "seat_lean_rate", "torso_torque": "torso_lean_rate",
-               "neck_torque": "neck_lean_rate", "steer_torque": "steer_rate"}
+
+def declared_rates() -> dict[str, str]:
+    """The rate of every input any registered component declares (input name to speed)."""
+    from nohands.model.assembly import declared_variables
+
+    return {v.name: v.rate for v in declared_variables() if v.kind == "input" and v.rate}
 
 
 def _quadrature(times: np.ndarray, interval: str) -> np.ndarray:
@@ -37,18 +42,19 @@ def _quadrature(times: np.ndarray, interval: str) -> np.ndarray:
 
 
 def trajectory_metrics(times, states, state_names, inputs, input_names, path,
-                       rear_radius: float, interval: str = "h", start: int = 0
-                       ) -> dict[str, float | None]:
+                       rear_radius: float, interval: str = "h", start: int = 0,
+                       rates: dict[str, str] | None = None) -> dict[str, float | None]:
     """Metrics of a trajectory (states (N, n), inputs (N, m)) on ``path``. Nodes before
     ``start`` are left out; the reference points and quadrature weights are still those of
-    all N nodes."""
+    all N nodes. ``rates`` maps each input to its rate (default: ``declared_rates()``)."""
+    rates = rates if rates is not None else declared_rates()
     times, states, inputs = (np.asarray(a, dtype=float) for a in (times, states, inputs))
     weights = _quadrature(times, interval)[start:]
     reference = path.reference_points(len(times))[start:]
     duration = times[-1] - times[0]
     times, states, inputs = times[start:], states[start:], inputs[start:]
     column = {name: states[:, i] for i, name in enumerate(state_names)}
-    power = {name: np.abs(inputs[:, j] * column[JOINT_RATES[name]])
+    power = {name: np.abs(inputs[:, j] * column[rates[name]])
              for j, name in enumerate(input_names)}
     magnitude = np.abs(inputs).sum(axis=1) if len(input_names) else np.zeros(len(times))
     x, y = column["x"], column["y"]

@@ -20,7 +20,7 @@ from scipy.interpolate import CubicSpline
 
 from nohands.config import PathSpec
 
-__all__ = ["Path", "make_path", "path_of_record"]
+__all__ = ["Path", "make_path"]
 
 SAMPLES = 4001
 
@@ -287,13 +287,6 @@ def _polyline_distance(points: np.ndarray, x: np.ndarray, y: np.ndarray):
     shape = np.shape(x)
     return (distance.reshape(shape), sign.reshape(shape), grad[:, 0].reshape(shape),
             grad[:, 1].reshape(shape), vertex.reshape(shape))
-
-
-def path_of_record(task: dict) -> Path:
-    """Geometry of the path of a task as stored in a run record."""
-    spec = dict(task["path"])
-    spec["points"] = tuple(map(tuple, spec["points"]))
-    return make_path(PathSpec(**spec))
 
 
 def make_path(spec: PathSpec) -> Path:

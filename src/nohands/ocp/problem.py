@@ -2,7 +2,8 @@
 
 Objective (thesis Eq. 2.6): ``J = h sum_k [W e_k^2 + (1 - W) sum_i r_i,k^2]`` over all nodes,
 ``W = w_t^2 / (w_t^2 + w_r^2)`` with ``w_r = 1``; ``e`` is the path's tracking residual. The
-tracking weight can be changed between solves without rebuilding (``weight``).
+objective is ``cost`` (ocp/objective.py: named terms, generated derivatives); its
+weights are passed per IPOPT run (``weighted``), so changing them needs no rebuild.
 
 Start of the motion (``default`` conventions): the first node is the upright configuration
 (pitch solved from the holonomic constraint), rider coordinates and speeds zero, roll and
@@ -12,7 +13,8 @@ equations there). ``thesis-2025`` conventions reproduce the reference code: the 
 constraints are placed at the second node (leaving the first free) and the rider's speeds
 are also fixed at the end.
 
-End of the motion: the task's final states and zero rider lean angles; speeds are free.
+End of the motion: the task's final states and the rider joints' default final values (zero
+lean angles; from the model's table of variables); speeds are free.
 """
 from __future__ import annotations
 
@@ -32,12 +34,12 @@ from nohands.analysis.configuration import Constraints
 from nohands.config import SolverSpec, TaskSpec
 from nohands.data import cache_dir
 from nohands.errors import InputError
+from nohands.ocp.objective import Objective, thesis_terms, thesis_weights
 from nohands.ocp.paths import make_path
-from nohands.ocp.tasks import RIDER_FINAL, default_bounds, wind_force
+from nohands.ocp.tasks import default_bounds, wind_force
 
 __all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]
 
-RIDER_STATES = ("seat_lean", "seat_shift", "torso_lean", "neck_lean")
 # With the exact Hessian, IPOPT's inertia-free curvature test (Chiang and Zavala 2016)
 # avoids the regularisation of nearly every step that the inertia test causes on these
 # problems (e.g. Single-Pin lane switch, default profile: 36 instead of 785 iterations).
@@ -86,13 +88,15 @@ class CollocationProblem:
         self.geometry = geometry
         self.constraints = Constraints(model, values)
         self.upright = self.constraints.upright_coordinates(self.geometry["lam"])
-        self.bounds = default_bounds(task, self.state_names, self.input_names)
-        self.weight = task.tracking_weight
+        self.bounds = default_bounds(task, model.variables)
+        self._default_weights = thesis_weights(task.tracking_weight)
+        self._weights: dict[str, float] | None = None  # set by weighted() for one run
         self._check_feasible()
         self.progress, self.stop_requested, self.iterations = progress, False, 0
         self.codegen: dict[str, float | bool] = {}
         if solver.backend == "opty":
             self.nlp = self._opty_problem()
+            self.cost = self._objective()
         else:
             from nohands.ocp.exact import ExactNLP, interval_functions
 
@@ -100,6 +104,7 @@ class CollocationProblem:
             functions = interval_functions(model, solver.method)
             self.codegen = {"codegen_compile_s": functions.compile_s,
                             "compiled": functions.compiled}
+            self.cost = self._objective()
             self.nlp = ExactNLP(self, functions)
         options = [("max_iter", solver.max_iter), ("tol", solver.tol),
                    ("linear_solver", "mumps"), ("print_level", 0), ("sb", "yes"),
@@ -114,7 +119,8 @@ class CollocationProblem:
         symbols = {**model.coordinates, **model.speeds, **model.inputs}
         with _opty_codegen_timer(self.codegen):
             nlp = Problem(
-                lambda free: self.objective(free), lambda free: self.gradient(free),
+                lambda free: self.cost.value(free, self.weights),
+                lambda free: self.cost.gradient(free, self.weights),
                 model.eom, model.states, self.nodes, self.interval,
                 known_parameter_map=dict(sorted(self.values.items(),
                                                 key=lambda kv: kv[0].name)),
@@ -152,55 +158,47 @@ class CollocationProblem:
                                np.asarray(inputs)[:, self._input_order].T.ravel()])
 
     # --- objective ------------------------------------------------------------------------
+    def _objective(self) -> Objective:
+        """The task's objective terms (tracking, effort) on this problem's free vector."""
+        states, inputs = self.unpack(np.arange(self.nlp_size, dtype=float))
+        return Objective(thesis_terms(), self.path, self.interval, self.state_names,
+                         self.input_names, np.hstack([states, inputs]))
+
     @property
-    def tracking_share(self) -> float:
-        """W = w_t^2 / (w_t^2 + 1)."""
-        return self.weight**2 / (self.weight**2 + 1.0)
+    def default_weights(self) -> dict[str, float]:
+        """The task's weights: ``{"tracking": w_t, "effort": 1.0}``."""
+        return dict(self._default_weights)
 
-    def _split(self, free):
-        n, nodes = len(self.state_names), self.nodes
-        x = free[self.state_names.index("x") * nodes:][:nodes]
-        y = free[self.state_names.index("y") * nodes:][:nodes]
-        return x, y, free[n * nodes:]
+    @property
+    def weights(self) -> dict[str, float]:
+        """The weights of the current IPOPT run: those of the enclosing ``weighted``, else
+        the defaults."""
+        return dict(self._default_weights if self._weights is None else self._weights)
 
-    def objective(self, free: np.ndarray) -> float:
-        """J of a free vector."""
-        x, y, inputs = self._split(free)
-        w = self.tracking_share
-        e = self.path.residual(x, y)[0]
-        return self.interval * (w * np.sum(e**2) + (1.0 - w) * np.sum(inputs**2))
+    @contextlib.contextmanager
+    def weighted(self, weights: dict[str, float]):
+        """Solve with ``weights`` (missing terms keep their default weight) inside the block:
+        ``with problem.weighted({"tracking": 50.0}): problem.nlp.solve(guess)``."""
+        merged = {**self._default_weights, **weights}
+        self.cost.coefficients(merged)  # validate before the run
+        previous, self._weights = self._weights, merged
+        try:
+            yield self
+        finally:
+            self._weights = previous
 
-    def gradient(self, free: np.ndarray) -> np.ndarray:
-        """dJ/d(free)."""
-        x, y, inputs = self._split(free)
-        w, nodes = self.tracking_share, self.nodes
-        e, de_dx, de_dy = self.path.residual(x, y)
-        grad = np.zeros_like(free)
-        ix, iy = (self.state_names.index(n) * nodes for n in ("x", "y"))
-        grad[ix:ix + nodes] = 2 * self.interval * w * e * de_dx
-        grad[iy:iy + nodes] += 2 * self.interval * w * e * de_dy
-        grad[len(self.state_names) * nodes:] = 2 * self.interval * (1.0 - w) * inputs
-        return grad
+    @property
+    def weight(self) -> float:  # TRANSITION: removed when solve.py uses weighted()
+        """The default tracking weight w_t."""
+        return self._default_weights["tracking"]
 
-    def objective_hessian_structure(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower-triangle (row, column) entries of the objective's Hessian."""
-        nodes, k = self.nodes, np.arange(self.nodes)
-        ix, iy = (self.state_names.index(n) * nodes + k for n in ("x", "y"))
-        inputs = len(self.state_names) * nodes + np.arange(len(self.input_names) * nodes)
-        lower, upper = np.maximum(ix, iy), np.minimum(ix, iy)
-        return (np.concatenate([ix, lower, iy, inputs]),
-                np.concatenate([ix, upper, iy, inputs]))
+    @weight.setter
+    def weight(self, value: float) -> None:  # TRANSITION: removed when solve.py uses weighted()
+        self._default_weights["tracking"] = float(value)
 
-    def objective_hessian_values(self, free: np.ndarray) -> np.ndarray:
-        """Values for ``objective_hessian_structure``."""
-        x, y, inputs = self._split(free)
-        e, ex, ey = self.path.residual(x, y)
-        exx, exy, eyy = self.path.residual_hessian(x, y)
-        scale = 2 * self.interval * self.tracking_share
-        return np.concatenate([scale * (ex * ex + e * exx), scale * (ex * ey + e * exy),
-                               scale * (ey * ey + e * eyy),
-                               np.full(inputs.size,
-                                       2 * self.interval * (1.0 - self.tracking_share))])
+    def objective(self, free: np.ndarray, weights: dict[str, float] | None = None) -> float:
+        """J of a free vector (weights: those of the current run unless given)."""
+        return self.cost.value(free, self.weights if weights is None else weights)
 
     # --- constraints ----------------------------------------------------------------------
     def initial_state(self) -> dict[str, float]:
@@ -211,8 +209,7 @@ class CollocationProblem:
                           if n != "rear_wheel_rate"})
             return fixed
         fixed = {n: 0.0 for n in THESIS_INITIAL_ZERO}
-        fixed.update({n: 0.0 for n in self.state_names if n.removesuffix("_rate") in
-                      RIDER_STATES})
+        fixed.update({v.name: 0.0 for v in self._rider_states()})
         if self.solver.method == "backward-euler":
             # at that node the velocity constraints already give y' = yaw' = 0 (yaw, roll
             # and steer are zero): fixing them again only makes the Jacobian rank-deficient
@@ -223,12 +220,18 @@ class CollocationProblem:
     def final_state(self) -> dict[str, float]:
         """Fixed values at the end."""
         final = dict(self.task.final)
-        for name in RIDER_FINAL:
-            if name in self.model.coordinates:
-                final[name] = 0.0
+        for variable in self._rider_states():
+            if variable.kind == "coordinate" and variable.final is not None:
+                final[variable.name] = variable.final
                 if self.conventions.rider_speeds_final:
-                    final[f"{name}_rate"] = 0.0
+                    final[f"{variable.name}_rate"] = 0.0
         return final
+
+    def _rider_states(self) -> tuple:
+        """The rider joints' coordinates and speeds (every state the bicycle does not own),
+        from the model's table of variables."""
+        return tuple(v for v in self.model.variables if v.kind in ("coordinate", "speed")
+                     and v.owner != "bicycle")
 
     def _instance_constraints(self) -> tuple:
         t = dynamicsymbols._t

@@ -1,11 +1,14 @@
-"""A solved trajectory with its record, stored as a run folder.
+"""A solved trajectory with its typed outcome, stored as a run folder.
 
 A run folder holds ``arrays.npz`` (``times``, ``states``, ``inputs``, ``known`` and their
-names) and ``record.json`` (the full spec, profile, library versions, metrics, solver
-statistics, verification and the outcome of every start), written atomically.
+names) and ``record.json`` (``Solution.record``: the run spec, the outcome, metrics,
+verification, timings, the attempt of every start and calibration step, library versions),
+written atomically. Run folders of earlier versions (a flat record) still load. See
+docs/tasks.md ("Run folders").
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +18,7 @@ import numpy as np
 from nohands.errors import InputError
 from nohands.files import atomic_write
 
-__all__ = ["SUMMARY_KEYS", "Solution"]
+__all__ = ["SUMMARY_KEYS", "Outcome", "Solution"]
 
 SUMMARY_KEYS = ("converged", "energy_J", "avg_torque_Nm", "rms_m", "rms_geometric_m",
                 "max_lateral_deviation_m", "tracking_weight", "iterations", "solve_s",
@@ -32,9 +35,39 @@ def _json_default(value):
     raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
+@dataclass(frozen=True)
+class Outcome:
+    """How the reported optimum was reached: IPOPT's status, the weights, calibration, the
+    largest constraint violation, the first node the start and dynamics determine, and how
+    many starts were tried and converged."""
+
+    status: int
+    status_message: str
+    converged: bool
+    objective: float
+    iterations: int
+    hessian: str
+    interrupted: bool
+    tracking_weight: float
+    weights: dict[str, float] = field(default_factory=dict)
+    target_rms: float | None = None
+    calibrated: bool | None = None
+    max_constraint_violation: float = float("nan")
+    first_node: int = 0
+    starts_tried: int = 1
+    starts_converged: int = 0
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Outcome:
+        """An outcome from its dict (or an earlier version's flat record)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+
 @dataclass(eq=False)
 class Solution:
-    """Times (N,), states (N, n), inputs (N, m) and known trajectories (N, k), named."""
+    """Times (N,), states (N, n), inputs (N, m) and known trajectories (N, k), named, with
+    the run's spec (``nohands.spec.RunSpec``), outcome and measurements."""
 
     times: np.ndarray
     states: np.ndarray
@@ -43,7 +76,15 @@ class Solution:
     input_names: tuple[str, ...]
     known: np.ndarray
     known_names: tuple[str, ...]
-    record: dict = field(default_factory=dict)
+    spec: object = None
+    outcome: Outcome | None = None
+    metrics: dict = field(default_factory=dict)
+    verification: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+    starts: tuple[dict, ...] = ()
+    calibration: tuple[dict, ...] = ()
+    versions: dict = field(default_factory=dict)
+    created: str = ""
 
     def __getitem__(self, name: str) -> np.ndarray:
         for names, data in ((self.state_names, self.states), (self.input_names, self.inputs),
@@ -55,26 +96,31 @@ class Solution:
     @property
     def converged(self) -> bool:
         """Whether IPOPT reported an optimum."""
-        return bool(self.record.get("converged"))
-
-    @property
-    def metrics(self) -> dict:
-        """Metrics by name."""
-        return self.record.get("metrics", {})
+        return bool(self.outcome and self.outcome.converged)
 
     def from_start(self) -> Solution:
-        """The nodes from ``record["first_node"]`` on: the ones the start and the dynamics
+        """The nodes from ``outcome.first_node`` on: the ones the start and the dynamics
         determine (thesis-2025 leaves nodes 0 and 1 undetermined)."""
-        k = int(self.record.get("first_node", 0))
+        k = self.outcome.first_node if self.outcome else 0
         if k == 0:
             return self
-        return Solution(self.times[k:], self.states[k:], self.state_names, self.inputs[k:],
-                        self.input_names, self.known[k:], self.known_names, self.record)
+        return dataclasses.replace(self, times=self.times[k:], states=self.states[k:],
+                                   inputs=self.inputs[k:], known=self.known[k:])
 
     def summary(self) -> dict:
         """The headline numbers (see ``SUMMARY_KEYS``)."""
-        flat = {**self.record, **self.metrics, **self.record.get("timings", {})}
+        flat = {**dataclasses.asdict(self.outcome), **self.metrics, **self.timings}
         return {key: flat.get(key) for key in SUMMARY_KEYS}
+
+    @property
+    def record(self) -> dict:
+        """Everything but the arrays, as written to ``record.json``."""
+        return {"created": self.created,
+                "spec": None if self.spec is None else self.spec.to_dict(),
+                "outcome": dataclasses.asdict(self.outcome), "metrics": self.metrics,
+                "verification": self.verification, "timings": self.timings,
+                "starts": list(self.starts), "calibration": list(self.calibration),
+                "versions": self.versions}
 
     def save(self, folder: str | Path) -> Path:
         """Write the run folder (arrays first, then the record)."""
@@ -91,18 +137,49 @@ class Solution:
     @classmethod
     def load(cls, folder: str | Path) -> Solution:
         """Read a run folder written by ``save``."""
+        from nohands.spec import RunSpec
+
         folder = Path(folder)
         try:
             record = json.loads((folder / "record.json").read_text())
             with np.load(folder / "arrays.npz") as arrays:
                 data = {key: arrays[key] for key in arrays.files}
-        except (OSError, ValueError, KeyError) as exc:
+            n = len(data["times"])
+            arrays = (data["times"], data["states"], tuple(map(str, data["state_names"])),
+                      data["inputs"].reshape(n, -1), tuple(map(str, data["input_names"])),
+                      data["known"].reshape(n, -1), tuple(map(str, data["known_names"])))
+            if not isinstance(record, dict):
+                raise ValueError("record.json does not hold a record")
+            legacy = "outcome" not in record
+            spec = _legacy_spec(record) if legacy else (
+                None if record["spec"] is None else RunSpec.from_dict(record["spec"]))
+            outcome = Outcome.from_dict(record if legacy else record["outcome"])
+        except (OSError, ValueError, KeyError, TypeError, EOFError) as exc:
             raise InputError(f"{folder} is not a readable run folder ({exc})") from None
-        return cls(data["times"], data["states"], tuple(map(str, data["state_names"])),
-                   data["inputs"].reshape(len(data["times"]), -1),
-                   tuple(map(str, data["input_names"])),
-                   data["known"].reshape(len(data["times"]), -1),
-                   tuple(map(str, data["known_names"])), record)
+        return cls(*arrays, spec=spec, outcome=outcome, metrics=record.get("metrics", {}),
+                   verification=record.get("verification", {}),
+                   timings=record.get("timings", {}), starts=tuple(record.get("starts", ())),
+                   calibration=tuple(record.get("calibration", ())),
+                   versions=record.get("versions", {}), created=record.get("created", ""))
+
+
+def _legacy_spec(record: dict):
+    """The RunSpec of a record written before run specs (model, task, solver and subject
+    were separate keys; the steer spring was a task field)."""
+    from nohands.spec import ObjectiveSpec, RunSpec, SubjectSpec
+
+    task = dict(record["task"])
+    spring = task.pop("steer_stiffness", 0.0)
+    damping = task.pop("steer_damping", 0.0)
+    model = {k: v for k, v in record["model"].items() if k != "name"}
+    weight = record.get("tracking_weight", task.get("tracking_weight"))
+    return RunSpec.from_dict({
+        "model": model, "task": task, "solver": record["solver"],
+        "subject": dataclasses.asdict(SubjectSpec(
+            record["bicycle"], record["rider"], record["profile"], spring, damping,
+            record.get("shift_factor"))),
+        "objective": dataclasses.asdict(ObjectiveSpec(
+            (("tracking", weight), ("effort", 1.0)), record.get("target_rms")))})
 
 
 def _npz_bytes(**arrays) -> bytes:

@@ -20,8 +20,6 @@ from nohands.ocp.paths import make_path
 __all__ = ["TASK_NAMES", "default_bounds", "load_task", "make_task", "wind_force"]
 
 NODES_PER_SECOND = 50
-TORQUE_LIMIT = 500.0  # N m
-RIDER_FINAL = ("seat_lean", "torso_lean", "neck_lean")
 
 TASKS = {
     "lane-switch": dict(path=PathSpec("lane-switch"), tracking_weight=100.0,
@@ -44,104 +42,121 @@ TASK_NAMES = tuple(TASKS)
 
 def make_task(name: str, speed: float | None = None, duration: float | None = None,
               nodes: int | None = None, tracking_weight: float | None = None,
-              target_rms: float | None = None, steer_stiffness: float = 0.0,
               bounds: dict[str, tuple[float, float]] | None = None) -> TaskSpec:
     """A thesis task at ``speed`` [m/s] (or of ``duration`` [s]), with optional overrides."""
     if name not in TASKS:
         raise InputError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
     base = dict(TASKS[name])
     path = base.pop("path")
-    default_duration = base.pop("duration", None)
-    if speed is not None and speed <= 0:
+    duration = _duration(path, speed, duration, base.pop("duration", None), f"task {name!r}")
+    task = TaskSpec(name=name, path=path, duration=duration, nodes=_nodes(nodes, duration),
+                    **base)
+    if tracking_weight is not None:
+        task = replace(task, tracking_weight=float(tracking_weight))
+    return _with_bounds(task, bounds)
+
+
+def _duration(path: PathSpec, speed, duration, default, what: str) -> float:
+    """The duration [s]: given, or path length / speed, or the task's default."""
+    if speed is not None and not speed > 0:
         raise InputError(f"the speed must be positive, got {speed:g} m/s")
     if duration is None:
         if speed is not None:
             duration = make_path(path).length / speed
-        elif default_duration is not None:
-            duration = default_duration
+        elif default is not None:
+            duration = default
         else:
-            raise InputError(f"task {name!r} needs a speed or a duration")
-    if duration <= 0:
-        raise InputError(f"the duration must be positive, got {duration:g} s")
-    if nodes is None:
-        nodes = round(NODES_PER_SECOND * duration)
-    task = TaskSpec(name=name, path=path, duration=float(duration), nodes=int(nodes),
-                    target_rms=target_rms, steer_stiffness=steer_stiffness, **base)
-    if tracking_weight is not None:
-        task = replace(task, tracking_weight=float(tracking_weight))
-    if bounds:
-        merged = {n: (lo, hi) for n, lo, hi in task.bounds} | dict(bounds)
-        task = replace(task, bounds=tuple((n, float(lo), float(hi))
-                                          for n, (lo, hi) in merged.items()))
-    return task
+            raise InputError(f"{what} needs a speed or a duration")
+    if not float(duration) > 0:
+        raise InputError(f"the duration must be positive, got {float(duration):g} s")
+    return float(duration)
 
 
-def load_task(path: str | FilePath) -> TaskSpec:
+def _nodes(nodes, duration: float) -> int:
+    return int(round(NODES_PER_SECOND * duration) if nodes is None else nodes)
+
+
+def _with_bounds(task: TaskSpec, bounds) -> TaskSpec:
+    if not bounds:
+        return task
+    merged = {n: (lo, hi) for n, lo, hi in task.bounds} | dict(bounds)
+    return replace(task, bounds=tuple((n, float(lo), float(hi)) for n, (lo, hi) in
+                                      merged.items()))
+
+
+def load_task(path: str | FilePath, speed: float | None = None, duration: float | None = None,
+              nodes: int | None = None, bounds: dict[str, tuple[float, float]] | None = None
+              ) -> TaskSpec:
     """A task from a TOML file (keys as TaskSpec; ``[path]``, ``[wind]`` and ``[bounds]``
-    tables; ``speed`` [m/s] may replace ``duration``). A ``base`` key starts from a thesis
-    task."""
+    tables; ``speed`` [m/s] may replace ``duration``; a ``base`` key starts from a thesis
+    task). ``speed`` or ``duration``, ``nodes`` and ``bounds`` given here override the
+    file's."""
     try:
         data = tomllib.loads(FilePath(path).read_text())
-    except FileNotFoundError:
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
         raise InputError(f"task file {path} not found") from None
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"task file {path} is not valid TOML: {exc}") from None
+    if speed is not None or duration is not None:
+        data = {k: v for k, v in data.items() if k not in ("speed", "duration")}
+        data.update({k: v for k, v in (("speed", speed), ("duration", duration))
+                     if v is not None})
+    if nodes is not None:
+        data["nodes"] = nodes
     try:
-        return _task_from_dict(data)
-    except (TypeError, KeyError, ValueError) as exc:
+        return _with_bounds(_task_from_dict(data), bounds)
+    except (TypeError, KeyError, ValueError, AttributeError) as exc:
         if isinstance(exc, InputError):
             raise
         raise InputError(f"task file {path}: {exc}") from None
 
 
+MOVED_KEYS = {"steer_stiffness": "spring", "steer_damping": "spring"}
+
+
 def _task_from_dict(data: dict) -> TaskSpec:
     data = dict(data)
     known = {"base", "name", "path", "duration", "speed", "nodes", "tracking_weight",
-             "target_rms", "final", "bounds", "wind", "steer_stiffness", "steer_damping"}
+             "target_rms", "final", "bounds", "wind"}
+    moved = sorted(set(data) & set(MOVED_KEYS))
+    if moved:
+        raise InputError(f"{', '.join(moved)} is a bicycle parameter, not a task key; set it "
+                         f"with the run option {MOVED_KEYS[moved[0]]} (--{MOVED_KEYS[moved[0]]})")
     unknown = set(data) - known
     if unknown:
         raise InputError(f"unknown task keys {', '.join(sorted(unknown))}")
     bounds = {name: tuple(map(float, pair)) for name, pair in data.pop("bounds", {}).items()}
     base_name = data.pop("base", None)
-    speed = data.pop("speed", None)
+    speed, duration, nodes = (data.pop(k, None) for k in ("speed", "duration", "nodes"))
     if base_name is not None:
-        task = make_task(base_name, speed=speed, duration=data.pop("duration", None),
-                         nodes=data.pop("nodes", None), bounds=bounds)
-        fields = {}
+        task = make_task(base_name, speed=speed, duration=duration, nodes=nodes,
+                         bounds=bounds)
     else:
         path = PathSpec(**{k: (tuple(map(tuple, v)) if k == "points" else v)
                            for k, v in data.pop("path").items()})
-        duration = data.pop("duration", None)
-        if duration is None:
-            if speed is None or speed <= 0:
-                raise InputError("a task needs a duration or a positive speed")
-            duration = make_path(path).length / speed
-        task = TaskSpec(name=data.pop("name", "custom"), path=path, duration=float(duration),
-                        nodes=int(data.pop("nodes", round(NODES_PER_SECOND * duration))),
+        duration = _duration(path, speed, duration, None, "a task")
+        task = TaskSpec(name=data.pop("name", "custom"), path=path, duration=duration,
+                        nodes=_nodes(nodes, duration),
                         bounds=tuple((n, lo, hi) for n, (lo, hi) in bounds.items()))
-        fields = {}
+    fields = {}
     if "wind" in data:
         fields["wind"] = WindSpec(**data.pop("wind"))
     if "final" in data:
         fields["final"] = tuple((n, float(v)) for n, v in data.pop("final").items())
-    fields.update({k: v for k, v in data.items()})
+    fields.update(data)
     return replace(task, **fields)
 
 
-def default_bounds(task: TaskSpec, state_names, input_names) -> dict[str, tuple[float, float]]:
-    """Bounds (thesis Eq. 2.11) for the named states and inputs, with the task's overrides."""
+def default_bounds(task: TaskSpec, variables) -> dict[str, tuple[float, float]]:
+    """Bounds of a model's states and inputs (``variables``, a model's table of
+    ``Variable``): each variable's default bound (thesis Eq. 2.11), x and y from the path's
+    extent, then the task's overrides."""
     x_min, x_max, y_min, y_max = make_path(task.path).extent()
-    deg = np.deg2rad
-    bounds = {
-        "x": (x_min - 0.2, x_max + 0.2), "y": (y_min - 0.5, y_max + 0.5),
-        "yaw": (-deg(120.0), deg(120.0)), "roll": (-deg(45.0), deg(45.0)),
-        "steer": (-deg(75.0), deg(75.0)), "seat_lean": (-deg(45.0), deg(45.0)),
-        "seat_shift": (-0.1, 0.1), "torso_lean": (-deg(45.0), deg(45.0)),
-        "neck_lean": (-deg(60.0), deg(60.0)),
-    }
-    bounds = {n: b for n, b in bounds.items() if n in state_names}
-    bounds.update({n: (-TORQUE_LIMIT, TORQUE_LIMIT) for n in input_names})
-    known = set(state_names) | set(input_names)
+    variables = [v for v in variables if v.kind in ("coordinate", "speed", "input")]
+    bounds = {v.name: (v.lower, v.upper) for v in variables if v.bounded}
+    path_bounds = {"x": (x_min - 0.2, x_max + 0.2), "y": (y_min - 0.5, y_max + 0.5)}
+    bounds.update({n: b for n, b in path_bounds.items() if n in {v.name for v in variables}})
+    known = {v.name for v in variables}
     for name, lower, upper in task.bounds:
         if name not in known:
             raise InputError(f"unknown variable {name!r} in a bound; the model has "

@@ -157,7 +157,8 @@ def _value(row: dict | None, key: str) -> float | None:
             not row["metrics"] or row["metrics"].get(key) is None:
         return None
     value = float(row["metrics"][key])
-    return _Missed(value) if row["metrics"].get("calibrated") is False else value
+    outcome = row.get("outcome") or row["metrics"]  # stores of earlier versions: one column
+    return _Missed(value) if outcome.get("calibrated") is False else value
 
 
 def _write(folder: Path, title: str, header: list[str], table: list[list], notes: str
@@ -248,7 +249,8 @@ def _turn_table(rows, folder, target):
         for task, (energy, rms) in zip(TASKS_3_2, (free, constrained), strict=True):
             row = rows.get((model, task, None, 0.0))
             e, r = _value(row, "energy_J"), _value(row, "rms_m")
-            violation = (row["metrics"] or {}).get("max_bound_violation") if row else None
+            violation = (row.get("verification") or row["metrics"] or {}).get(
+                "max_bound_violation") if row else None
             table.append([model, task, e, energy, _relative(e, energy), r, rms,
                           _relative(r, rms), _value(row, "rms_geometric_m"),
                           _value(row, "min_steer_deg"), violation,

@@ -31,8 +31,9 @@ def flatten(row: dict) -> dict:
     flat = {"id": row["id"], "study": row["study"], "status": row["status"],
             "attempts": row["attempts"], "run": row["run"], "error": row["error"]}
     flat.update(row["spec"] or {})
-    flat.update({k: v for k, v in (row["metrics"] or {}).items()
-                 if isinstance(v, (int, float, str, bool)) or v is None})
+    for column in ("outcome", "metrics", "verification"):
+        flat.update({k: v for k, v in (row.get(column) or {}).items()
+                     if isinstance(v, (int, float, str, bool)) or v is None})
     return flat
 
 

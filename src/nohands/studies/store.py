@@ -30,6 +30,8 @@ CREATE TABLE IF NOT EXISTS cases (
     status TEXT NOT NULL DEFAULT 'pending',
     metrics TEXT,
     timings TEXT,
+    outcome TEXT,
+    verification TEXT,
     run TEXT,
     error TEXT,
     attempts INTEGER NOT NULL DEFAULT 0,
@@ -38,6 +40,8 @@ CREATE TABLE IF NOT EXISTS cases (
 );
 CREATE INDEX IF NOT EXISTS cases_study ON cases (study);
 """
+ADDED_COLUMNS = ("outcome", "verification")
+JSON_COLUMNS = ("spec", "metrics", "timings", *ADDED_COLUMNS)
 
 
 def owner_tag() -> str:
@@ -55,6 +59,10 @@ class Store:
         self.path = self.root / "catalogue.sqlite"
         with self._connect() as db:
             db.executescript(SCHEMA)
+            columns = {row["name"] for row in db.execute("PRAGMA table_info(cases)")}
+            for column in ADDED_COLUMNS:
+                if column not in columns:  # a store of an earlier version
+                    db.execute(f"ALTER TABLE cases ADD COLUMN {column} TEXT")
 
     @contextmanager
     def _connect(self):
@@ -110,21 +118,26 @@ class Store:
                 (owner_tag(), time.time(), case_id, *allowed))
             return cursor.rowcount == 1
 
-    def finish(self, case_id: str, status: str, metrics: dict | None = None,
+    def finish(self, case_id: str, status: str, *, outcome: dict | None = None,
+               metrics: dict | None = None, verification: dict | None = None,
                timings: dict | None = None, run: str | None = None,
                error: str | None = None) -> None:
-        """Record the outcome of a case."""
+        """Record the result of a case: the solve's outcome, metrics, verification and
+        timings (each its own column), its run folder, or the error."""
+        def encoded(value):
+            return json.dumps(value) if value is not None else None
+
         with self._transaction() as db:
             db.execute(
-                "UPDATE cases SET status = ?, metrics = ?, timings = ?, run = ?, error = ?, "
-                "owner = NULL, updated = ? WHERE id = ?",
-                (status, json.dumps(metrics) if metrics is not None else None,
-                 json.dumps(timings) if timings is not None else None, run, error,
-                 time.time(), case_id))
+                "UPDATE cases SET status = ?, outcome = ?, metrics = ?, verification = ?, "
+                "timings = ?, run = ?, error = ?, owner = NULL, updated = ? WHERE id = ?",
+                (status, encoded(outcome), encoded(metrics), encoded(verification),
+                 encoded(timings), run, error, time.time(), case_id))
 
     def rows(self, study: str | None = None, where: str | None = None) -> list[dict]:
         """Cases (optionally of one study, filtered by an SQL ``where`` clause on the
-        columns or on ``json_extract(spec|metrics, '$.key')``), oldest first."""
+        columns or on ``json_extract(spec|outcome|metrics|verification, '$.key')``), oldest
+        first."""
         query = "SELECT * FROM cases"
         clauses, params = [], []
         if study is not None:
@@ -150,7 +163,7 @@ class Store:
 
 def _decoded(row: sqlite3.Row) -> dict:
     out = dict(row)
-    for key in ("spec", "metrics", "timings"):
+    for key in JSON_COLUMNS:
         out[key] = json.loads(out[key]) if out[key] else None
     return out
 

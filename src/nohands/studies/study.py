@@ -15,9 +15,10 @@ cases and per-case overrides::
     when = {speed = 14}
     duration = 7.8
 
-Case keys: model, task, speed (km/h), duration (s), nodes, profile, spring (N m/rad), rms (m),
-tracking_weight, guess, starts, seed, method, backend, max_iter, bicycle, rider,
-shift_factor (rad/m), previous (a run folder, for ``guess = "previous"``).
+Case keys are the run options of ``nohands.spec.OPTIONS`` (the same as ``nohands solve``'s
+flags, with underscores), in SI units except ``speed``, which study files give in km/h.
+``bounds`` and ``ipopt`` are tables (``bounds = {roll = [-0.5, 0.5]}``). A case with both a
+speed and a duration is solved for the duration; its speed labels it (the thesis' durations).
 """
 from __future__ import annotations
 
@@ -26,31 +27,43 @@ import sys
 import tomllib
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
 from nohands.errors import InputError
 from nohands.files import content_key
+from nohands.spec import option_defaults
 from nohands.studies.store import FINISHED, Store
 
 __all__ = ["CASE_KEYS", "Study", "case_id", "load_study", "run_case", "run_study"]
 
-CASE_DEFAULTS = {
-    "model": "double-combi", "task": "lane-switch", "speed": None, "duration": None,
-    "nodes": None, "profile": "default", "spring": 0.0, "rms": None,
-    "tracking_weight": None, "guess": "path", "starts": 1, "seed": 0,
-    "method": "backward-euler", "backend": "exact", "max_iter": 3000, "bicycle": "Browser",
-    "rider": "Jason", "shift_factor": None, "previous": None,
-}
+CASE_DEFAULTS = option_defaults()
 CASE_KEYS = tuple(CASE_DEFAULTS)
-LATER_KEYS = ("previous",)  # hashed only when set, so that earlier stores keep their ids
+# keys added after the first stores: hashed only when not at their default, so that earlier
+# stores keep their ids
+LATER_KEYS = ("previous", "task_file", "steer_torque", "bounds", "ipopt")
 
 
 def case_id(case: dict) -> str:
     """Content hash of a case's spec."""
-    spec = {k: v for k, v in case.items() if not (k in LATER_KEYS and v is None)}
+    spec = {k: v for k, v in case.items()
+            if not (k in LATER_KEYS and v == CASE_DEFAULTS[k])}
     return content_key(spec, 16)
+
+
+def case_options(case: dict) -> dict:
+    """The run options of a case: its km/h speed in m/s, or, where the case also sets a
+    duration (the thesis' lane-switch durations), the duration decides and the speed only
+    labels the case."""
+    from nohands.units import kmh
+
+    options = dict(case)
+    if options["duration"] is not None:
+        options["speed"] = None
+    elif options["speed"] is not None:
+        options["speed"] = kmh(options["speed"])
+    return options
 
 
 @dataclass
@@ -115,26 +128,14 @@ def load_study(path: str | Path) -> Study:
 
 def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) -> dict:
     """Compute one case (in a worker) and record it; returns ``{"id", "status"}``."""
-    from nohands.config import SolverSpec
     from nohands.ocp import Reporter, solve
-    from nohands.ocp.solution import Solution
-    from nohands.units import kmh
+    from nohands.spec import run_spec
 
     store = Store(store_root)
     if not store.claim(cid, retry_failed):
         return {"id": cid, "status": "skipped"}
     try:
-        solver = SolverSpec(method=case["method"], backend=case["backend"],
-                            max_iter=case["max_iter"],
-                            guess=case["guess"], starts=case["starts"], seed=case["seed"])
-        result = solve(case["model"], case["task"],
-                       speed=None if case["speed"] is None else kmh(case["speed"]),
-                       duration=case["duration"], profile=case["profile"],
-                       bicycle=case["bicycle"], rider=case["rider"],
-                       tracking_weight=case["tracking_weight"], target_rms=case["rms"],
-                       spring=case["spring"], nodes=case["nodes"], solver=solver,
-                       shift_factor=case["shift_factor"], reporter=Reporter(quiet=True),
-                       previous=Solution.load(case["previous"]) if case["previous"] else None)
+        result = solve(run_spec(case_options(case)), reporter=Reporter(quiet=True))
     except KeyboardInterrupt:
         store.finish(cid, "pending", error="interrupted")
         raise
@@ -142,15 +143,15 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
         store.finish(cid, "failed", error=f"{type(exc).__name__}: {exc}\n"
                      f"{traceback.format_exc(limit=3)}")
         return {"id": cid, "status": "failed"}
-    if result.record.get("interrupted"):
+    outcome = result.outcome
+    if outcome.interrupted:
         store.finish(cid, "pending", error="interrupted")
         return {"id": cid, "status": "interrupted"}
     folder = result.save(store.run_folder(cid))
-    status = ("not-converged" if not result.converged else
-              "not-calibrated" if result.record["calibrated"] is False else "converged")
-    store.finish(cid, status, {**result.summary(), **result.metrics,
-                               **result.record["verification"]},
-                 result.record.get("timings"), str(folder))
+    status = ("not-converged" if not outcome.converged else
+              "not-calibrated" if outcome.calibrated is False else "converged")
+    store.finish(cid, status, outcome=asdict(outcome), metrics=result.metrics,
+                 verification=result.verification, timings=result.timings, run=str(folder))
     return {"id": cid, "status": status}
 
 

@@ -1,0 +1,214 @@
+"""Components describe themselves: the variable table and the registry of rider joints.
+
+Every component of a model (the bicycle, each rider joint, the steer torque, the lateral
+force) declares on its class the variables it adds: coordinates and speeds (``Dof``), inputs
+and known trajectories, each with a human name, unit, description and default bounds. A
+model's table of variables (``Variable``) is made from these declarations, and everything
+downstream (bounds, final states, metrics, plots, ``nohands params``) reads that table.
+
+Rider joints are registered per place (``seat``, ``torso``, ``neck``) under a kind
+(``pin``, ``combi``, ``weld``); ``register_joint`` adds one at run time. This module imports
+nothing heavy: the built-in joints are named by import path and loaded when first needed.
+
+Adding a joint (one place): subclass the place's base connection (``SeatBase``,
+``TorsoJointBase`` or ``NeckBase``) and ``RiderJointMixin`` in ``nohands.model.rider``, define
+``q``/``u`` in the order of the class' ``dofs``, implement ``actuation(i)`` for its actuated
+dofs and ``parameter_values``, then ``register_joint(place, kind, cls)``.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+
+__all__ = ["JOINT_CHOICES", "PLACES", "Constant", "Dof", "Input", "Known", "Variable",
+           "joint_class", "joint_classes", "joint_kinds", "register_joint",
+           "registered_joints", "unregister_joint"]
+
+INF = math.inf
+TORQUE_LIMIT = 500.0  # N m, default bound of every torque input
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One named variable of a model: a coordinate, speed, input or known trajectory.
+
+    Bounds are defaults in SI units (for ``x`` and ``y`` the task sets them from the path);
+    ``final`` is the default final value; ``rate`` (inputs) names the speed whose product with
+    the input is its power.
+    """
+
+    name: str
+    kind: str  # "coordinate" | "speed" | "input" | "known"
+    unit: str
+    description: str
+    owner: str
+    lower: float = -INF
+    upper: float = INF
+    final: float | None = None
+    dependent: bool = False
+    rate: str | None = None
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the variable has a finite default bound."""
+        return math.isfinite(self.lower) or math.isfinite(self.upper)
+
+
+@dataclass(frozen=True)
+class Constant:
+    """A constant of a model's equations: symbol name, description and unit (where known)."""
+
+    name: str
+    description: str = ""
+    unit: str = ""
+
+
+@dataclass(frozen=True)
+class Dof:
+    """A degree of freedom of a component: its coordinate ``name`` and speed ``name_rate``.
+
+    ``actuated`` dofs get a torque (force for a slide) input named ``input`` and a
+    spring-damper whose constants end in ``tag`` (``{joint}_spring_damper_k{tag}``).
+    """
+
+    name: str
+    unit: str
+    description: str
+    lower: float = -INF
+    upper: float = INF
+    final: float | None = None
+    dependent: bool = False
+    speed_dependent: bool | None = None  # None: as ``dependent``
+    actuated: bool = False
+    input: str | None = None
+    input_description: str = ""
+    tag: str = ""
+
+    @property
+    def rate(self) -> str:
+        """Name of the speed."""
+        return f"{self.name}_rate"
+
+    @property
+    def rate_dependent(self) -> bool:
+        """Whether the speed is dependent."""
+        return self.dependent if self.speed_dependent is None else self.speed_dependent
+
+    @property
+    def input_unit(self) -> str:
+        """Unit of the input: N m for a rotation, N for a slide."""
+        return "N" if self.unit == "m" else "N m"
+
+    def variables(self, owner: str) -> tuple[Variable, ...]:
+        """The coordinate, the speed and (if actuated) the input of this dof."""
+        dependent = self.rate_dependent
+        found = [Variable(self.name, "coordinate", self.unit, self.description, owner,
+                          self.lower, self.upper, self.final, self.dependent),
+                 Variable(self.rate, "speed", f"{self.unit}/s",
+                          f"Rate of change of the {self.description[0].lower()}"
+                          f"{self.description[1:]}", owner, dependent=dependent)]
+        if self.actuated:
+            found.append(Variable(self.input, "input", self.input_unit,
+                                  self.input_description or f"actuation of the {self.name}",
+                                  owner, -TORQUE_LIMIT, TORQUE_LIMIT, rate=self.rate))
+        return tuple(found)
+
+
+@dataclass(frozen=True)
+class Input:
+    """An input a component adds (not tied to one of its own dofs)."""
+
+    name: str
+    unit: str
+    description: str
+    rate: str | None = None
+    lower: float = -TORQUE_LIMIT
+    upper: float = TORQUE_LIMIT
+
+    def variable(self, owner: str) -> Variable:
+        """As a ``Variable``."""
+        return Variable(self.name, "input", self.unit, self.description, owner, self.lower,
+                        self.upper, rate=self.rate)
+
+
+@dataclass(frozen=True)
+class Known:
+    """A known trajectory a component adds (given by the task, not optimised)."""
+
+    name: str
+    unit: str
+    description: str
+
+    def variable(self, owner: str) -> Variable:
+        """As a ``Variable``."""
+        return Variable(self.name, "known", self.unit, self.description, owner)
+
+
+# --- registry of rider joints -----------------------------------------------------------------
+PLACES = {"seat": "seat", "torso": "torso_joint", "neck": "neck"}  # place: component name
+_RIDER = "nohands.model.rider"
+_JOINTS: dict[str, dict[str, type | str]] = {
+    "seat": {"pin": f"{_RIDER}:PinSeat", "combi": f"{_RIDER}:CombiSeat",
+             "weld": f"{_RIDER}:WeldSeat"},
+    "torso": {"pin": f"{_RIDER}:PinTorsoJoint", "weld": f"{_RIDER}:WeldTorsoJoint"},
+    "neck": {"pin": f"{_RIDER}:PinNeck", "weld": f"{_RIDER}:WeldNeck"},
+}
+
+
+def register_joint(place: str, kind: str, cls: type | str) -> None:
+    """Make ``cls`` (a class or ``"module:name"``) the ``kind`` joint at ``place``."""
+    if place not in _JOINTS:
+        raise ValueError(f"unknown place {place!r}; the places are {', '.join(_JOINTS)}")
+    _JOINTS[place][kind] = cls
+
+
+def unregister_joint(place: str, kind: str) -> None:
+    """Remove the ``kind`` joint at ``place``."""
+    del _JOINTS[place][kind]
+
+
+def joint_kinds(place: str) -> tuple[str, ...]:
+    """Kinds of joint registered at ``place``."""
+    return tuple(_JOINTS[place])
+
+
+def joint_class(place: str, kind: str) -> type:
+    """The component class of the ``kind`` joint at ``place`` (imported when first used)."""
+    cls = _JOINTS[place][kind]
+    if isinstance(cls, str):
+        module, _, name = cls.partition(":")
+        cls = _JOINTS[place][kind] = getattr(importlib.import_module(module), name)
+    return cls
+
+
+def joint_classes(rider) -> tuple[tuple[str, type], ...]:
+    """(component name, class) of each joint of a ``RiderSpec``, in seat, torso, neck order."""
+    return tuple((PLACES[place], joint_class(place, kind))
+                 for place, kind in zip(PLACES, rider.joints, strict=True))
+
+
+def registered_joints() -> tuple[tuple[str, str, type], ...]:
+    """(place, kind, class) of every registered joint."""
+    return tuple((place, kind, joint_class(place, kind))
+                 for place, kinds in _JOINTS.items() for kind in kinds)
+
+
+class _JointChoices(Mapping):
+    """Live view of the registry: place to the kinds registered there."""
+
+    def __getitem__(self, place: str) -> tuple[str, ...]:
+        return joint_kinds(place)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_JOINTS)
+
+    def __len__(self) -> int:
+        return len(_JOINTS)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
+JOINT_CHOICES: Mapping[str, tuple[str, ...]] = _JointChoices()

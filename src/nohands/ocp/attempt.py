@@ -1,0 +1,123 @@
+"""One IPOPT run of a collocation problem and its typed outcome (``Attempt``).
+
+An attempt starts from a free vector with given objective weights and a Hessian (``exact`` or
+``limited-memory``); warm-started from an earlier attempt it reuses that one's multipliers and
+starts with a small barrier parameter, so it stays near that optimum. Ctrl-C (SIGINT) and
+SIGTERM ask IPOPT to stop at the next iteration; the attempt then says ``interrupted``.
+See docs/tasks.md ("Backends").
+"""
+from __future__ import annotations
+
+import contextlib
+import signal
+import time
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+__all__ = ["CONVERGED", "Attempt", "run_ipopt", "with_metrics"]
+
+CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
+COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
+EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way (converged
+# ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
+WARM_MAX_ITER = 500  # limited-memory, warm-started: beyond, the weight is out of reach
+# (Single-Pin at 19.5 km/h: 3000 iterations, 546 s, at w_t = 1e5, failed)
+HEADLINE = ("energy_J", "avg_torque_Nm", "rms_m", "rms_geometric_m")
+
+
+@dataclass(frozen=True, eq=False)
+class Attempt:
+    """What one IPOPT run reached: the free vector, IPOPT's status and statistics, the weights
+    it ran with, which start it came from and (after ``with_metrics``) headline metrics."""
+
+    free: np.ndarray
+    status: int
+    status_message: str
+    objective: float
+    infeasibility: float
+    iterations: int
+    hessian: str
+    solve_s: float
+    interrupted: bool
+    weights: dict[str, float]
+    multipliers: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False, default=())
+    strategy: str = ""
+    seed: int = 0
+    metrics: dict[str, float] = field(default_factory=dict)
+    exact_attempt: dict | None = None
+
+    @property
+    def converged(self) -> bool:
+        """Whether IPOPT reported an optimum."""
+        return self.status in CONVERGED
+
+    def summary(self) -> dict:
+        """The attempt without its arrays, flat (for records and tables)."""
+        data = {k: v for k, v in asdict(self).items() if k not in ("free", "multipliers",
+                                                                   "metrics")}
+        data.update(converged=self.converged, tracking_weight=self.weights.get("tracking"),
+                    **self.metrics)
+        return data
+
+
+@contextlib.contextmanager
+def _interruptible(problem):
+    """SIGINT and SIGTERM ask IPOPT to stop at the next iteration instead of killing the
+    process (only where signal handlers can be set: the main thread)."""
+    def request_stop(signum, frame):
+        problem.stop_requested = True
+
+    previous = {}
+    try:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            previous[signum] = signal.signal(signum, request_stop)
+    except ValueError:  # not in the main thread
+        pass
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _iteration_limit(problem, hessian: str, warm: bool) -> int:
+    if hessian == "exact":
+        return min(problem.solver.max_iter, EXACT_MAX_ITER)
+    return min(problem.solver.max_iter, WARM_MAX_ITER if warm else problem.solver.max_iter)
+
+
+def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
+              warm: Attempt | None = None, hessian: str | None = None) -> Attempt:
+    """One IPOPT run of ``problem`` from ``guess`` with objective ``weights``, the problem's
+    Hessian or ``hessian``, warm-started from ``warm`` if given."""
+    hessian = hessian or problem.hessian
+    problem.iterations = 0
+    nlp = problem.nlp
+    nlp.add_option("hessian_approximation", hessian)
+    nlp.add_option("max_iter", _iteration_limit(problem, hessian, warm is not None))
+    nlp.add_option("warm_start_init_point", "yes" if warm else "no")
+    nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
+    start = time.perf_counter()
+    with _interruptible(problem), problem.weighted(weights):
+        if warm is not None:
+            lagrange, lower, upper = warm.multipliers
+            free, info = nlp.solve(guess, lagrange=lagrange, zl=lower, zu=upper)
+        else:
+            free, info = nlp.solve(guess)
+    message = info["status_msg"]
+    return Attempt(
+        free=free, status=int(info["status"]),
+        status_message=message.decode() if isinstance(message, bytes) else message,
+        objective=float(info["obj_val"]),
+        infeasibility=float(np.max(np.abs(info["g"]), initial=0.0)),
+        iterations=int(problem.iterations), hessian=hessian,
+        solve_s=time.perf_counter() - start, interrupted=bool(problem.stop_requested),
+        weights=dict(weights),
+        multipliers=tuple(np.asarray(info[k]) for k in ("mult_g", "mult_x_L", "mult_x_U")))
+
+
+def with_metrics(problem, attempt: Attempt, measure) -> Attempt:
+    """``attempt`` with its headline metrics (``measure(problem, free)`` gives all)."""
+    metrics = measure(problem, attempt.free)
+    return replace(attempt, metrics={k: metrics[k] for k in HEADLINE})

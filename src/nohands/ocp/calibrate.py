@@ -1,0 +1,113 @@
+"""Calibration: the objective weight that makes the thesis RMS reach a target.
+
+The thesis tuned w_t by hand until RMS = 0.10 m; here a search on log(weight) does it:
+factors of 10 until the target is bracketed, then the Illinois variant of regula falsi on
+log RMS against log weight. Each solve warm-starts from the converged solve nearest in
+weight; a solve that does not converge ends the search (no limited-memory re-solve: on the
+thesis lane switches those cost 100 s each, at w_t >= 1e5, and none reached the target).
+The search also stops at an RMS floor: when two decades of weight, all still too loose, took
+log RMS less than RMS_FLOOR_PROGRESS of the remaining way (the RMS is then limited by
+longitudinal lag, which the objective does not see). See docs/tasks.md ("Calibration").
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from nohands.ocp.attempt import Attempt, run_ipopt
+
+__all__ = ["RMS_AIM", "RMS_TOLERANCE", "Calibration", "calibrate"]
+
+RMS_TOLERANCE = 0.003  # m, the accepted band around the target
+RMS_AIM = 0.0005  # m, how close the search keeps trying to get within the band
+MAX_CALIBRATION_SOLVES = 12
+RMS_FLOOR_PROGRESS = 0.25
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The chosen attempt, every attempt of the search in order (the first is the start) and
+    whether the chosen one is within RMS_TOLERANCE of the target."""
+
+    best: Attempt
+    history: tuple[Attempt, ...]
+    target: float
+    reached: bool
+
+
+def _good(attempt: Attempt, target: float, within: float = RMS_TOLERANCE) -> bool:
+    return attempt.converged and abs(attempt.metrics["rms_m"] - target) <= within
+
+
+def _residual(attempt: Attempt, target: float) -> float:
+    """Positive: tracking too loose, raise the weight."""
+    return float(np.log(attempt.metrics["rms_m"] / target))
+
+
+def _at_floor(loose: list[Attempt], name: str, target: float) -> bool:
+    decades = sorted(loose, key=lambda a: a.weights[name])[-3:]
+    if len(decades) < 3 or decades[-1].weights[name] < 99.0 * decades[0].weights[name]:
+        return False
+    return (_residual(decades[0], target) - _residual(decades[-1], target) <
+            RMS_FLOOR_PROGRESS * _residual(decades[-1], target))
+
+
+def _next_weight(history: list[Attempt], name: str, target: float,
+                 bracket: list | None) -> tuple[float | None, list | None]:
+    """The weight to try next (None: stop) and the bracket on (log weight, residual)."""
+    usable = [a for a in history if a.converged]
+    loose = [a for a in usable if a.metrics["rms_m"] > target]
+    tight = [a for a in usable if a.metrics["rms_m"] < target]
+    if not (loose and tight):
+        if loose and _at_floor(loose, name, target):
+            return None, bracket
+        return (max(a.weights[name] for a in loose) * 10.0 if loose else
+                min(a.weights[name] for a in tight) / 10.0), bracket
+    if bracket is None:
+        lo = max(loose, key=lambda a: a.weights[name])
+        hi = min(tight, key=lambda a: a.weights[name])
+        bracket = [[np.log(lo.weights[name]), _residual(lo, target)],
+                   [np.log(hi.weights[name]), _residual(hi, target)]]
+    (a, fa), (b, fb) = bracket
+    return float(np.exp(a - fa * (b - a) / (fb - fa))), bracket
+
+
+def calibrate(problem, first: Attempt, target: float, finish: Callable[[Attempt], Attempt],
+              reporter, name: str = "tracking") -> Calibration:
+    """Search the weight ``name`` from the attempt ``first`` (with metrics) until the thesis
+    RMS is within RMS_AIM of ``target`` [m]; ``finish`` adds metrics to an attempt."""
+    history, bracket, kept = [first], None, None
+    reporter.stage(_line(first, name))
+    while not any(_good(a, target, RMS_AIM) for a in history) and \
+            len(history) < MAX_CALIBRATION_SOLVES:
+        if history[-1].interrupted or not history[-1].converged:
+            break
+        weight, bracket = _next_weight(history, name, target, bracket)
+        if weight is None:
+            reporter.stage("  the RMS no longer falls with the weight: calibration stops")
+            break
+        nearest = min((a for a in history if a.converged), key=lambda a: abs(np.log(
+            a.weights[name] / weight)))
+        point = finish(run_ipopt(problem, nearest.free, {**nearest.weights, name: weight},
+                                 warm=nearest))
+        history.append(point)
+        reporter.stage(_line(point, name))
+        if bracket is None or not point.converged:
+            continue
+        side = 0 if _residual(point, target) > 0 else 1
+        bracket[side] = [np.log(weight), _residual(point, target)]
+        if kept == 1 - side:  # the other end was kept twice: halve its residual (Illinois)
+            bracket[1 - side][1] /= 2.0
+        kept = 1 - side
+    chosen = [a for a in history if _good(a, target)]
+    best = min(chosen, key=lambda a: abs(a.metrics["rms_m"] - target)) if chosen else min(
+        history, key=lambda a: (not a.converged, abs(a.metrics["rms_m"] - target)))
+    return Calibration(best, tuple(history), target, bool(chosen))
+
+
+def _line(attempt: Attempt, name: str) -> str:
+    return (f"  {name} weight {attempt.weights[name]:10.4g}  RMS {attempt.metrics['rms_m']:.4f}"
+            f" m  {'converged' if attempt.converged else 'NOT converged'}, "
+            f"{attempt.iterations} iterations")

@@ -1,0 +1,83 @@
+"""Start strategies: solve from several initial guesses, with the limited-memory fallback.
+
+Each guess (``nohands.ocp.guess``) is solved with the problem's Hessian. The limited-memory
+fallback is kept for when no guess converged with the exact Hessian: then guess by guess, the
+one whose exact attempt ended nearest to feasible first, until one converges (a failed exact
+solve usually means a poor guess, and the fallback costs far more than the other guesses;
+Triple-Combi, 8 km/h, thesis-2025: the path guess's re-solve failed after 510 s, the simulated
+one's converged in 121 s). See docs/tasks.md ("Backends").
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from nohands.ocp.attempt import Attempt, run_ipopt
+
+__all__ = ["SAME_OPTIMUM", "best_attempt", "describe", "distinct_optima", "solve_starts"]
+
+SAME_OPTIMUM = 1e-6  # relative objective difference below which two starts found one optimum
+
+
+def describe(attempt: Attempt) -> str:
+    """One line on an attempt's result."""
+    return (f"    {'converged' if attempt.converged else 'NOT converged'}: "
+            f"{attempt.status_message} ({attempt.iterations} iterations, "
+            f"{attempt.solve_s:.1f} s, objective {attempt.objective:.6g})")
+
+
+def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, float],
+                 guess: Callable[[str, int], np.ndarray], finish: Callable[[Attempt], Attempt],
+                 reporter) -> list[Attempt]:
+    """One attempt per (strategy, seed) in ``starts``; ``guess`` makes the free vector of a
+    start and ``finish`` adds metrics to an attempt."""
+    done, guesses = [], []
+    for strategy, seed in starts:
+        reporter.stage(f"  solving from the {strategy} guess"
+                       f"{f' (seed {seed})' if strategy == 'random' else ''}"
+                       f" at w_t {weights['tracking']:.6g}")
+        guesses.append(guess(strategy, seed))
+        attempt = finish(replace(run_ipopt(problem, guesses[-1], weights), strategy=strategy,
+                                 seed=seed))
+        reporter.stage(describe(attempt))
+        done.append(attempt)
+        if attempt.interrupted:
+            return done
+    if problem.hessian == "exact" and not any(a.converged for a in done):
+        for k in sorted(range(len(done)), key=lambda k: done[k].infeasibility):
+            done[k] = finish(_fall_back(problem, guesses[k], done[k], reporter))
+            reporter.stage(describe(done[k]))
+            if done[k].converged or done[k].interrupted:
+                break
+    return done
+
+
+def _fall_back(problem, guess: np.ndarray, failed: Attempt, reporter) -> Attempt:
+    """``guess`` solved with the limited-memory Hessian after the exact Hessian ``failed``
+    (kept in ``exact_attempt``; its time is added)."""
+    reporter.stage(f"    exact Hessian: {failed.status_message} ({failed.iterations} "
+                   "iterations); again with the limited-memory Hessian")
+    retry = run_ipopt(problem, guess, failed.weights, hessian="limited-memory")
+    kept = {k: getattr(failed, k) for k in ("status", "status_message", "iterations",
+                                            "solve_s", "objective", "infeasibility")}
+    return replace(retry, exact_attempt=kept, solve_s=retry.solve_s + failed.solve_s,
+                   strategy=failed.strategy, seed=failed.seed)
+
+
+def best_attempt(attempts: list[Attempt]) -> Attempt:
+    """The converged attempt with the lowest objective (any, if none converged)."""
+    pool = [a for a in attempts if a.converged] or attempts
+    return min(pool, key=lambda a: a.objective)
+
+
+def distinct_optima(attempts: list[Attempt], reference: Attempt) -> list[Attempt]:
+    """The converged attempts whose optima differ from ``reference``'s (objective apart by
+    more than SAME_OPTIMUM, relative), one of each."""
+    distinct = [reference]
+    for attempt in sorted((a for a in attempts if a.converged), key=lambda a: a.objective):
+        if all(abs(attempt.objective - d.objective) > SAME_OPTIMUM * abs(d.objective)
+               for d in distinct):
+            distinct.append(attempt)
+    return distinct[1:]

@@ -1,0 +1,49 @@
+"""The scripts in examples/ run as a user runs them, each in its own folder (tmp_path), so
+their output (``results/examples/...``) lands there. The stability figure takes seconds and
+runs by default; the optimal-control figures take minutes to hours and are marked slow."""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SLOW = {  # the long examples and the figure each writes
+    "crosswind_fig_3_11.py": "fig_3_11.png",
+    "lane_switch_fig_3_1.py": "fig_3_1.png",
+    "spring_fig_3_12.py": "fig_3_12.png",
+}
+
+
+def run_example(name: str, folder: Path, timeout: float | None = None) -> str:
+    """Run ``examples/<name>`` with ``folder`` as the working directory; its stdout."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, str(EXAMPLES / name)], cwd=folder, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, f"{name} failed:\n{done.stdout}\n{done.stderr}"
+    return done.stdout
+
+
+def test_every_example_is_tested():
+    tested = {"stability_fig_1_3.py", *SLOW}
+    assert {p.name for p in EXAMPLES.glob("*.py")} == tested
+
+
+def test_stability_fig_1_3(tmp_path, data_path):
+    out = run_example("stability_fig_1_3.py", tmp_path, timeout=600)
+    weave, capsize = map(float, re.search(r"weave ([\d.]+) m/s, capsize ([\d.]+)", out).groups())
+    assert weave == pytest.approx(5.15, rel=0.01)      # thesis Fig. 1.3
+    assert capsize == pytest.approx(7.70, rel=0.01)
+    figure = tmp_path / "results" / "examples" / "fig_1_3.png"
+    assert figure.stat().st_size > 10_000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(SLOW))
+def test_optimal_control_example(name, tmp_path, data_path):
+    run_example(name, tmp_path)
+    assert (tmp_path / "results" / "examples" / SLOW[name]).stat().st_size > 10_000

@@ -1,0 +1,216 @@
+"""The objective object: each term's value against a hand computation and its generated
+gradient and Hessian against finite differences (on a y(x) and the geometric turn path),
+the weight normalisation, and the thesis objective against the numbers recorded from the
+hand-written objective it replaced (same point, same IPOPT run)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import sparse
+
+from nohands.config import ModelSpec, SolverSpec, parse_model
+from nohands.errors import InputError
+from nohands.model import build_model
+from nohands.ocp import make_task
+from nohands.ocp.guess import initial_guess
+from nohands.ocp.objective import (
+    Effort,
+    Objective,
+    SmoothedWork,
+    TorqueRate,
+    Tracking,
+    thesis_terms,
+    thesis_weights,
+)
+from nohands.ocp.paths import LaneSwitch, Turn
+from nohands.ocp.problem import CONVENTIONS, CollocationProblem
+from nohands.parameters import load_parameters
+from nohands.units import kmh
+
+STATES = ("x", "y", "steer", "steer_rate")
+INPUTS = ("steer_torque", "seat_torque")
+NODES, H = 9, 0.05
+
+
+def _objective(terms, path):
+    """A small grid, node-major layout (not the problem's: the objective takes any)."""
+    width = len(STATES) + len(INPUTS)
+    columns = np.arange(NODES * width).reshape(NODES, width)
+    return Objective(terms, path, H, STATES, INPUTS, columns)
+
+
+def _point(path, seed=1):
+    rng = np.random.default_rng(seed)
+    values = rng.standard_normal((NODES, len(STATES) + len(INPUTS)))
+    if isinstance(path, Turn):  # before, on and after the arc
+        values[:, 0] = np.linspace(2.0, 14.0, NODES) + 0.2 * values[:, 0]
+        values[:, 1] = np.linspace(-0.5, 9.0, NODES) + 0.2 * values[:, 1]
+    else:  # across the switches
+        values[:, 0] = np.linspace(1.0, 29.0, NODES) + 0.2 * values[:, 0]
+    return values.ravel(), values
+
+
+def _dense(objective, free, weights):
+    lower = sparse.coo_matrix((objective.hessian_values(free, weights),
+                               objective.hessian_structure()), shape=(free.size,) * 2).toarray()
+    return lower + np.tril(lower, -1).T
+
+
+def _check_derivatives(objective, free, weights, step=1e-6):
+    grad, hessian = objective.gradient(free, weights), _dense(objective, free, weights)
+    for i in range(free.size):
+        offset = np.zeros_like(free)
+        offset[i] = step
+        slope = (objective.value(free + offset, weights) -
+                 objective.value(free - offset, weights)) / (2 * step)
+        assert grad[i] == pytest.approx(slope, rel=1e-6, abs=1e-7), i
+        column = (objective.gradient(free + offset, weights) -
+                  objective.gradient(free - offset, weights)) / (2 * step)
+        np.testing.assert_allclose(hessian[:, i], column, rtol=1e-5, atol=1e-6)
+    rows, cols = objective.hessian_structure()
+    assert np.all(rows >= cols) and len(set(zip(rows, cols, strict=True))) == len(rows)
+
+
+@pytest.mark.parametrize("path", [LaneSwitch(), Turn()], ids=["lane-switch", "turn"])
+def test_tracking_and_effort(path):
+    objective = _objective(thesis_terms(), path)
+    free, values = _point(path)
+    e = path.residual(values[:, 0], values[:, 1])[0]
+    weights = thesis_weights(3.0)
+    tracking = 9.0 / 10.0  # W = w_t^2 / (w_t^2 + 1)
+    expected = H * (tracking * np.sum(e**2) + (1 - tracking) * np.sum(values[:, 4:]**2))
+    assert objective.value(free, weights) == pytest.approx(expected, rel=1e-14)
+    _check_derivatives(objective, free, weights)
+
+
+def test_torque_rate():
+    objective = _objective((TorqueRate(),), LaneSwitch())
+    free, values = _point(LaneSwitch(), 2)
+    expected = np.sum(np.diff(values[:, 4:], axis=0)**2) / H  # sum (r_k - r_k-1)^2 / h
+    assert objective.value(free, {"torque_rate": 1.0}) == pytest.approx(expected, rel=1e-13)
+    _check_derivatives(objective, free, {"torque_rate": 1.0})
+
+
+def test_smoothed_work():
+    epsilon = 0.3
+    term = SmoothedWork({"steer_torque": "steer_rate"}, epsilon)
+    objective = _objective((term,), LaneSwitch())
+    free, values = _point(LaneSwitch(), 3)
+    expected = H * np.sum(np.sqrt((values[:, 4] * values[:, 3])**2 + epsilon**2))
+    assert objective.value(free, {"work": 2.0}) == pytest.approx(expected, rel=1e-14)
+    _check_derivatives(objective, free, {"work": 2.0})
+
+
+def test_all_terms_together_on_the_turn():
+    terms = (*thesis_terms(), TorqueRate(("seat_torque",)),
+             SmoothedWork({"steer_torque": "steer_rate"}, 0.5))
+    objective = _objective(terms, Turn())
+    free, _ = _point(Turn(), 4)
+    weights = {"tracking": 4.0, "effort": 1.0, "torque_rate": 0.5, "work": 2.0}
+    _check_derivatives(objective, free, weights)
+    parts = objective.term_values(free)
+    coefficients = objective.coefficients(weights)
+    assert coefficients == pytest.approx(np.array([16.0, 1.0, 0.25, 4.0]) / 21.25, rel=1e-15)
+    assert objective.value(free, weights) == pytest.approx(
+        sum(c * parts[n] for c, n in zip(coefficients, objective.names, strict=True)),
+        rel=1e-14)
+
+
+def test_weights_are_checked():
+    objective = _objective(thesis_terms(), LaneSwitch())
+    free, _ = _point(LaneSwitch())
+    for bad in ({"tracking": 1.0}, {"tracking": 1.0, "effort": 1.0, "work": 1.0},
+                {"tracking": 0.0, "effort": 0.0}, {"tracking": -1.0, "effort": 1.0}):
+        with pytest.raises(InputError):
+            objective.value(free, bad)
+    with pytest.raises(InputError, match="neither a state nor an input"):
+        _objective((SmoothedWork({"steer_torque": "roll_rate"}),), LaneSwitch())
+
+
+# Recorded with the hand-written objective (CollocationProblem.objective, gradient,
+# objective_hessian_values before the objective object), single-pin, Browser/Jason, default
+# profile, lane switch at 14 km/h, 60 nodes, w_t = 20, exact backend, backward Euler, at the
+# point of ``_recorded_point``; v^T H v and |g| with a fixed random v; the optimum from the
+# path guess. They depend on the model and the task: a change of either moves them.
+RECORDED = {"J": 9.617508419237781, "g_dot_v": 1.7075258121421075,
+            "vHv": 20.121650562873313, "g_norm": 2.233367989218107,
+            "H_fro": 2.2016391964255746, "optimum": 3.446806547340845, "iterations": 26}
+
+
+@pytest.fixture(scope="module")
+def lane_switch(data_path):
+    spec = ModelSpec(rider=parse_model("single-pin"))
+    model = build_model(spec)
+    parameters = load_parameters("Browser", "Jason", "default", spec.rider)
+    task = make_task("lane-switch", speed=kmh(14.0), nodes=60, tracking_weight=20.0)
+    return CollocationProblem(model, model.values(parameters), task, SolverSpec(),
+                              CONVENTIONS["default"], parameters.benchmark)
+
+
+def _recorded_point(problem):
+    nodes = problem.nodes
+    rng = np.random.default_rng(11)
+    states = 0.3 * rng.standard_normal((nodes, len(problem.state_names)))
+    states[:, problem.state_names.index("x")] = (np.linspace(0, 30, nodes) +
+                                                 0.1 * rng.standard_normal(nodes))
+    states[:, problem.state_names.index("y")] = (np.linspace(0, 2, nodes) +
+                                                 0.3 * rng.standard_normal(nodes))
+    inputs = 5.0 * rng.standard_normal((nodes, len(problem.input_names)))
+    free = problem.pack(states, inputs)
+    return free, rng.standard_normal(free.size)
+
+
+def test_thesis_objective_as_recorded(lane_switch):
+    """Value, gradient and Hessian as the hand-written objective's to 1e-12 relative; the
+    same IPOPT run: same iteration count, optimum to 1e-10 relative."""
+    problem = lane_switch
+    free, v = _recorded_point(problem)
+    weights = problem.default_weights
+    assert weights == {"tracking": 20.0, "effort": 1.0}
+    cost = problem.cost
+    grad, hessian = cost.gradient(free, weights), _dense(cost, free, weights)
+    found = {"J": cost.value(free, weights), "g_dot_v": grad @ v, "vHv": v @ hessian @ v,
+             "g_norm": np.linalg.norm(grad), "H_fro": np.linalg.norm(hessian)}
+    for key, value in found.items():
+        assert value == pytest.approx(RECORDED[key], rel=1e-12), key
+    assert problem.objective(free) == found["J"]
+    _, info = problem.nlp.solve(initial_guess(problem, "path"))
+    assert info["status"] == 0
+    assert problem.iterations == RECORDED["iterations"]
+    assert info["obj_val"] == pytest.approx(RECORDED["optimum"], rel=1e-10)
+
+
+def test_weights_per_run(lane_switch):
+    """``weighted`` sets the weights for a block and restores them; the NLP callbacks use
+    them; the transition ``weight`` maps to the default tracking weight."""
+    problem, nlp = lane_switch, lane_switch.nlp
+    free, _ = _recorded_point(problem)
+    parts = problem.cost.term_values(free)
+    default = nlp.objective(free)
+    with problem.weighted({"tracking": 3.0}):
+        assert problem.weights == {"tracking": 3.0, "effort": 1.0}
+        assert nlp.objective(free) == pytest.approx(
+            (9.0 * parts["tracking"] + parts["effort"]) / 10.0, rel=1e-14)
+        with problem.weighted({"effort": 0.0}):
+            assert nlp.objective(free) == pytest.approx(parts["tracking"], rel=1e-14)
+        assert problem.weights["tracking"] == 3.0
+    assert nlp.objective(free) == default
+    with pytest.raises(InputError), problem.weighted({"curvature": 1.0}):
+        pass
+    assert problem.weights == problem.default_weights
+    previous = problem.weight
+    try:
+        problem.weight = 5.0
+        assert problem.default_weights["tracking"] == 5.0
+        np.testing.assert_array_equal(nlp.gradient(free),
+                                      problem.cost.gradient(free, {"tracking": 5.0,
+                                                                   "effort": 1.0}))
+    finally:
+        problem.weight = previous
+
+
+def test_effort_of_named_inputs():
+    objective = _objective((Effort(("seat_torque",)), Tracking()), LaneSwitch())
+    free, values = _point(LaneSwitch(), 6)
+    assert objective.term_values(free)["effort"] == pytest.approx(
+        H * np.sum(values[:, 5]**2), rel=1e-14)
