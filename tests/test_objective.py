@@ -198,15 +198,6 @@ def test_weights_per_run(lane_switch):
     with pytest.raises(InputError), problem.weighted({"curvature": 1.0}):
         pass
     assert problem.weights == problem.default_weights
-    previous = problem.weight
-    try:
-        problem.weight = 5.0
-        assert problem.default_weights["tracking"] == 5.0
-        np.testing.assert_array_equal(nlp.gradient(free),
-                                      problem.cost.gradient(free, {"tracking": 5.0,
-                                                                   "effort": 1.0}))
-    finally:
-        problem.weight = previous
 
 
 def test_effort_of_named_inputs():

@@ -112,32 +112,8 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
                        help="CombiJoint lean per slide [rad/m] (default: 6.98; see fit-seat)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``nohands`` command."""
-    parser = _Parser(prog="nohands", description="Dynamics and optimal control of riding a "
-                     "bicycle without hands.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    setup = sub.add_parser("setup", help="fetch the BicycleParameters data tree, check IPOPT")
-    setup.add_argument("--force", action="store_true", help="download the data again")
-
-    params = sub.add_parser("params", help="print every body's mass, mass centre and inertia")
-    _add_subject(params, DEFAULT_MODEL)
-
-    stab = sub.add_parser("stability", help="eigenvalues against speed, weave/capsize speeds")
-    _add_subject(stab, "rigid")
-    stab.add_argument("--speeds", default="0:10:101", type=_speeds,
-                      help="START:STOP:COUNT in m/s (default: 0:10:101)")
-    stab.add_argument("--spring", type=float, default=0.0,
-                      help="steer spring rate k [N m/rad] (default: 0)")
-    stab.add_argument("--plot", metavar="FILE", help="write a stability plot (PNG, PDF, SVG)")
-
-    solve = sub.add_parser("solve", help="solve a hands-free optimal-control task")
-    _add_solve_options(solve)
-    solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
-    solve.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    solve.add_argument("--quiet", action="store_true", help="no progress output")
-
+def _add_study_commands(sub) -> None:
+    """sweep, results, reproduce, animate and fit-seat."""
     sweep = sub.add_parser("sweep", help="run a study (a grid of solve cases), resumable")
     sweep.add_argument("study", metavar="STUDY.toml", help="the study definition")
     sweep.add_argument("--workers", type=int, default=1, help="local worker processes")
@@ -180,6 +156,35 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("markers", metavar="MARKERS.csv",
                      help="columns time, left_y, left_z, right_y, right_z (m, rear frame)")
     fit.add_argument("--json", action="store_true", help="print JSON")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``nohands`` command."""
+    parser = _Parser(prog="nohands", description="Dynamics and optimal control of riding a "
+                     "bicycle without hands.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    setup = sub.add_parser("setup", help="fetch the BicycleParameters data tree, check IPOPT")
+    setup.add_argument("--force", action="store_true", help="download the data again")
+
+    params = sub.add_parser("params", help="print every body's mass, mass centre and inertia")
+    _add_subject(params, DEFAULT_MODEL)
+
+    stab = sub.add_parser("stability", help="eigenvalues against speed, weave/capsize speeds")
+    _add_subject(stab, "rigid")
+    stab.add_argument("--speeds", default="0:10:101", type=_speeds,
+                      help="START:STOP:COUNT in m/s (default: 0:10:101)")
+    stab.add_argument("--spring", type=float, default=0.0,
+                      help="steer spring rate k [N m/rad] (default: 0)")
+    stab.add_argument("--plot", metavar="FILE", help="write a stability plot (PNG, PDF, SVG)")
+
+    solve = sub.add_parser("solve", help="solve a hands-free optimal-control task")
+    _add_solve_options(solve)
+    solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
+    solve.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    solve.add_argument("--quiet", action="store_true", help="no progress output")
+
+    _add_study_commands(sub)
     return parser
 
 
@@ -247,6 +252,13 @@ def _cmd_params(args) -> int:
     if args.json:
         print(json.dumps(record, indent=2))
         return 0
+    _print_params(par, record, variables)
+    return 0
+
+
+def _print_params(par, record: dict, variables) -> None:
+    """The text form of ``nohands params``."""
+    bodies, rider = par.bodies(), par.rider
     print(f"{par.bicycle} + {par.rider_name or 'no rider'}, profile {par.profile}, "
           f"model {record['model']}")
     print(f"frame: {record['frame']}")
@@ -278,7 +290,6 @@ def _cmd_params(args) -> int:
         print(f"{v.name:<18} {kind:<11} {v.unit:<6} {v.lower:9.4g} {v.upper:9.4g} "
               f"{v.owner:<12} {v.description}")
     print("(* dependent)")
-    return 0
 
 
 def _cmd_stability(args) -> int:

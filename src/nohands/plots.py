@@ -74,17 +74,11 @@ def _time_series(folder: Path, filename: str, title: str, ylabel: str, times,
     return _save(fig, folder / filename)
 
 
-def plot_run(solution, folder: str | Path) -> list[Path]:
-    """Figures of a solved run: path against target, bicycle angles, rider angles and slides
-    (the rider joints' coordinates, from the model's table of variables), inputs, cumulative
-    energy and (if present) the lateral force."""
-    from nohands.model.assembly import describe
+def _path_figure(solution, folder: Path) -> Path:
+    """The rear contact's track against the target path."""
     from nohands.ocp.paths import make_path
 
-    folder = Path(folder)
-    solution = solution.from_start()
-    t, spec, metrics = solution.times, solution.spec, solution.metrics
-
+    spec, metrics = solution.spec, solution.metrics
     fig, ax = plt.subplots(figsize=(8, 4))
     target = make_path(spec.task.path).sample(400)
     ax.plot(target[:, 0], target[:, 1], "k--", lw=1, label="path")
@@ -97,7 +91,25 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
     ax.set_title(f"{spec.model.name}, {spec.task.name}: RMS "
                  f"{metrics.get('rms_m', float('nan')):.3f} m, energy "
                  f"{metrics.get('energy_J', float('nan')):.2f} J", fontsize=10)
-    written = [_save(fig, folder / "path.png")]
+    return _save(fig, folder / "path.png")
+
+
+def plot_run(solution, folder: str | Path) -> list[Path]:
+    """Figures of a solved run: path against target, bicycle angles, rider angles and slides
+    (the rider joints' coordinates, from the model's table of variables), inputs, cumulative
+    energy and (if present) the lateral force."""
+    from nohands.model.assembly import describe
+    from nohands.ocp.metrics import quadrature
+    from nohands.ocp.problem import CONVENTIONS
+
+    folder = Path(folder)
+    spec = solution.spec
+    first = solution.outcome.first_node if solution.outcome else 0
+    weights = quadrature(solution.times, CONVENTIONS[spec.subject.profile].energy_interval
+                         )[first:]  # as the energy metric integrates
+    solution = solution.from_start()
+    t = solution.times
+    written = [_path_figure(solution, folder)]
 
     def degrees(names):
         return [(np.rad2deg(solution[n]), n.replace("_", " ")) for n in names
@@ -118,7 +130,6 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
             right.set_ylabel("slide [cm]")
             right.legend(fontsize=8, loc="lower right")
 
-    step = np.concatenate([[0.0], np.diff(t)])
     inputs = [(n, n.replace("_", " ")) for n in solution.input_names]
     written += [
         _time_series(folder, "bicycle.png", "Bicycle", "angle [deg]", t,
@@ -129,7 +140,7 @@ def plot_run(solution, folder: str | Path) -> list[Path]:
                      [(solution[n], label) for n, label in inputs]),
         _time_series(folder, "energy.png", "Cumulative energy (|torque x joint rate|)",
                      "energy [J]", t,
-                     [(np.cumsum(np.abs(solution[n] * solution[rates[n]]) * step),
+                     [(np.cumsum(np.abs(solution[n] * solution[rates[n]]) * weights),
                        label) for n, label in inputs]),
     ]
     if "lateral_force" in solution.known_names:

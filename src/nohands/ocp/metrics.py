@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["declared_rates", "trajectory_metrics"]
+__all__ = ["declared_rates", "quadrature", "trajectory_metrics"]
 
 
 def declared_rates() -> dict[str, str]:
@@ -31,7 +31,7 @@ def declared_rates() -> dict[str, str]:
     return {v.name: v.rate for v in declared_variables() if v.kind == "input" and v.rate}
 
 
-def _quadrature(times: np.ndarray, interval: str) -> np.ndarray:
+def quadrature(times: np.ndarray, interval: str) -> np.ndarray:
     """Weights w_k such that sum_k w_k f_k approximates the integral over the run."""
     nodes, duration = len(times), times[-1] - times[0]
     if interval == "duration/N":
@@ -49,7 +49,7 @@ def trajectory_metrics(times, states, state_names, inputs, input_names, path,
     all N nodes. ``rates`` maps each input to its rate (default: ``declared_rates()``)."""
     rates = rates if rates is not None else declared_rates()
     times, states, inputs = (np.asarray(a, dtype=float) for a in (times, states, inputs))
-    weights = _quadrature(times, interval)[start:]
+    weights = quadrature(times, interval)[start:]
     reference = path.reference_points(len(times))[start:]
     duration = times[-1] - times[0]
     times, states, inputs = times[start:], states[start:], inputs[start:]

@@ -163,21 +163,29 @@ class _Generated:
     value: object
     gradient: object
     hessian: object
-    variables: np.ndarray  # (span * width, evaluations): free index of each local variable
+    variables: np.ndarray  # (used variables, evaluations): free index of each
     grad_index: np.ndarray
     hess_rows: np.ndarray
     hess_cols: np.ndarray
+    uses_path: bool
 
 
 def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
-    """Value, gradient and lower-triangle Hessian of a term with respect to its nodes'
-    variables, the chain rule through e applied; sparsity as local indices."""
+    """Value, gradient and lower-triangle Hessian of a term with respect to the variables of
+    its nodes it depends on (``used``: their positions among the nodes' states and inputs),
+    the chain rule through e applied; sparsity as indices into ``used``."""
     span, width = term.span, len(states) + len(inputs)
     nodes = [NodeSymbols(states, inputs, f"_{j}") for j in range(span)]
     h = ca.SX.sym("h")
     phi = term.expression(nodes, h)
-    v = ca.vertcat(*(node.vector for node in nodes))
+    every = ca.vertcat(*(node.vector for node in nodes))
     e = ca.vertcat(*(node.e for node in nodes))
+    through_e = {j * width + states.index(name) for j in range(span) if ca.depends_on(phi, e[j])
+                 for name in PATH_COORDINATES}
+    used = np.array([i for i in range(every.shape[0])
+                     if i in through_e or ca.depends_on(phi, every[i])], dtype=np.int64)
+    position = {int(i): k for k, i in enumerate(used)}
+    v = ca.vertcat(*(every[int(i)] for i in used))
     jet = ca.SX.sym("jet", JET * span)
     size = v.shape[0]
     u = ca.vertcat(v, e)
@@ -189,7 +197,7 @@ def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
     for j in range(span):
         if not ca.depends_on(phi, e[j]):
             continue
-        ix, iy = (j * width + states.index(name) for name in PATH_COORDINATES)
+        ix, iy = (position[j * width + states.index(name)] for name in PATH_COORDINATES)
         ex, ey, exx, exy, eyy = (jet[JET * j + i] for i in range(JET))
         du[size + j, ix], du[size + j, iy] = ex, ey
         curvature = ca.SX(size, size)
@@ -205,7 +213,7 @@ def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
     return ((ca.Function(f"{term.name}_value", args, [phi]),
              ca.Function(f"{term.name}_gradient", args, [ca.vertcat(*gradient.nonzeros())]),
              ca.Function(f"{term.name}_hessian", args, [ca.vertcat(*hessian.nonzeros())])),
-            grad_rows, hess_rows, hess_cols)
+            used, grad_rows, hess_rows, hess_cols, bool(through_e))
 
 
 class Objective:
@@ -235,15 +243,16 @@ class Objective:
         self._hess_structure = (unique // self.size, unique % self.size)
 
     def _build(self, term: Term, columns: np.ndarray) -> _Generated:
-        functions, grad_rows, hess_rows, hess_cols = _generate(term, self.states, self.inputs)
+        functions, used, grad_rows, hess_rows, hess_cols, uses_path = _generate(
+            term, self.states, self.inputs)
         count = self.nodes - term.span + 1
         if count < 1:
             raise InputError(f"the objective term {term.name!r} needs {term.span} nodes")
-        variables = np.vstack([columns[j:j + count].T for j in range(term.span)])
+        variables = np.vstack([columns[j:j + count].T for j in range(term.span)])[used]
         a, b = variables[hess_rows], variables[hess_cols]
         value, gradient, hessian = (f.map(count) for f in functions)
         return _Generated(value, gradient, hessian, variables, variables[grad_rows],
-                          np.maximum(a, b), np.minimum(a, b))
+                          np.maximum(a, b), np.minimum(a, b), uses_path)
 
     # --- weights ------------------------------------------------------------------------
     def coefficients(self, weights: Mapping[str, float]) -> np.ndarray:
@@ -261,9 +270,12 @@ class Objective:
     # --- evaluation ---------------------------------------------------------------------
     def _arguments(self, free: np.ndarray, generated: _Generated, span: int, second: bool):
         x, y = free[self._coordinates]
-        e, ex, ey = self.path.residual(x, y)
-        jet = [ex, ey, *(self.path.residual_hessian(x, y) if second
-                         else (np.zeros_like(x),) * 3)]
+        if generated.uses_path:
+            e, ex, ey = self.path.residual(x, y)
+            jet = [ex, ey, *(self.path.residual_hessian(x, y) if second
+                             else (np.zeros_like(x),) * 3)]
+        else:
+            e, jet = np.zeros_like(x), [np.zeros_like(x)] * JET
         count = self.nodes - span + 1
         nodes = [slice(j, j + count) for j in range(span)]
         return (free[generated.variables], np.vstack([e[n] for n in nodes]),

@@ -187,15 +187,6 @@ class CollocationProblem:
         finally:
             self._weights = previous
 
-    @property
-    def weight(self) -> float:  # TRANSITION: removed when solve.py uses weighted()
-        """The default tracking weight w_t."""
-        return self._default_weights["tracking"]
-
-    @weight.setter
-    def weight(self, value: float) -> None:  # TRANSITION: removed when solve.py uses weighted()
-        self._default_weights["tracking"] = float(value)
-
     def objective(self, free: np.ndarray, weights: dict[str, float] | None = None) -> float:
         """J of a free vector (weights: those of the current run unless given)."""
         return self.cost.value(free, self.weights if weights is None else weights)
