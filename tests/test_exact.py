@@ -106,7 +106,8 @@ def test_backends_reach_the_same_optimum(data_path, profile):
     opty's NLP; opty's optimum, warm-started in the exact backend, stays the optimum to 1e-6.
     (The limited-memory path is chaotic at round-off: a 1e-15 change of the gradient can
     send it to another local optimum, so the two optima are not compared directly.)"""
-    problems = _problems(profile, "backward-euler", 60)
+    # thesis-2025's reference bounds need a finer grid (test_ocp.py, node 2 test)
+    problems = _problems(profile, "backward-euler", 60 if profile == "default" else 200)
     found = {}
     for backend, problem in problems.items():
         free, info = problem.nlp.solve(initial_guess(problem, "path"))

@@ -234,6 +234,36 @@ class Turn(Path):
         return np.abs(self.residual(x, y)[0])
 
 
+class ReferenceTurn(_YOfX):
+    """The reference code's turn residual (thesis-2025): ``y - y_path(x)`` with ``y_path`` 0
+    before the turn, the quarter circle ``r - sqrt(r^2 - (x - s)^2)`` and ``r`` from
+    ``x = s + r`` on, so on the final straight (x = s + r, y from r to s + r) it penalises
+    ``y - r`` and fights the final y = s + r (docs/profiles.md, item 8). For tracking only:
+    metrics use the geometric ``Turn``."""
+
+    def __init__(self, section: float = 6.0, radius: float = 6.0) -> None:
+        super().__init__(section + radius)
+        self.s, self.r = section, radius
+
+    def _arc(self, x):
+        x = np.asarray(x, dtype=float)
+        on = (x >= self.s) & (x < self.s + self.r)
+        root = np.sqrt(np.maximum(self.r**2 - (x - self.s)**2, 1e-12))
+        return x, on, root
+
+    def y(self, x):
+        x, on, root = self._arc(x)
+        return np.where(on, self.r - root, np.where(x >= self.s + self.r, self.r, 0.0))
+
+    def slope(self, x):
+        x, on, root = self._arc(x)
+        return np.where(on, (x - self.s) / root, 0.0)
+
+    def bend(self, x):
+        x, on, root = self._arc(x)
+        return np.where(on, self.r**2 / root**3, 0.0)
+
+
 class Polyline(Path):
     """Straight segments through the given vertices; signed distance as residual."""
 

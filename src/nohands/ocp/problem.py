@@ -21,7 +21,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import sympy as sm
@@ -34,11 +33,17 @@ from nohands.analysis.configuration import Constraints
 from nohands.config import SolverSpec, TaskSpec
 from nohands.data import cache_dir
 from nohands.errors import InputError
+from nohands.ocp.conventions import (
+    CONVENTIONS,
+    Conventions,
+    reference_bounds,
+    tracking_path,
+)
 from nohands.ocp.objective import Objective, thesis_terms, thesis_weights
 from nohands.ocp.paths import make_path
 from nohands.ocp.tasks import default_bounds, wind_force
 
-__all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]
+__all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]  # conventions re-exported
 
 # With the exact Hessian, IPOPT's inertia-free curvature test (Chiang and Zavala 2016)
 # avoids the regularisation of nearly every step that the inertia test causes on these
@@ -49,19 +54,6 @@ BACKEND_OPTIONS = {"opty": (("hessian_approximation", "limited-memory"),),
 THESIS_IMPLIED = ("y_rate", "yaw_rate")  # by the velocity constraints, with backward Euler
 THESIS_INITIAL_ZERO = ("x", "y", "yaw", "roll", "rear_wheel", "steer", "front_wheel",
                        "y_rate", "yaw_rate", "roll_rate", "steer_rate")
-
-
-@dataclass(frozen=True)
-class Conventions:
-    """Profile-dependent details of the problem and its energy metric."""
-
-    initial_node: int = 0
-    rider_speeds_final: bool = False
-    energy_interval: str = "h"  # "h": nodes 1..N-1 times h; "duration/N": all nodes
-
-
-CONVENTIONS = {"default": Conventions(),
-               "thesis-2025": Conventions(1, True, "duration/N")}
 
 
 class CollocationProblem:
@@ -88,7 +80,10 @@ class CollocationProblem:
         self.geometry = geometry
         self.constraints = Constraints(model, values)
         self.upright = self.constraints.upright_coordinates(self.geometry["lam"])
-        self.bounds = default_bounds(task, model.variables)
+        profile_bounds = reference_bounds(
+            task, self.path, set(self.state_names) | set(self.input_names)
+        ) if conventions.reference_bounds else None
+        self.bounds = default_bounds(task, model.variables, profile_bounds)
         self._default_weights = thesis_weights(task.tracking_weight)
         self._weights: dict[str, float] | None = None  # set by weighted() for one run
         self._check_feasible()
@@ -161,7 +156,8 @@ class CollocationProblem:
     def _objective(self) -> Objective:
         """The task's objective terms (tracking, effort) on this problem's free vector."""
         states, inputs = self.unpack(np.arange(self.nlp_size, dtype=float))
-        return Objective(thesis_terms(), self.path, self.interval, self.state_names,
+        return Objective(thesis_terms(), tracking_path(self.conventions, self.path),
+                         self.interval, self.state_names,
                          self.input_names, np.hstack([states, inputs]))
 
     @property
