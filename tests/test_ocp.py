@@ -51,11 +51,13 @@ def test_task_converges(data_path, task, speed, nodes, profile):
 
 
 def test_thesis_profile_counts_from_node_2(data_path):
-    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60,
+    # the reference's bounds (seat lean rate <= 45 deg/s) need its grid: at 60 or 100
+    # nodes over 7.9 s the lane switch is infeasible under them, at 200 it converges
+    result = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=200,
                    profile="thesis-2025", reporter=QUIET)
     assert result.converged and result.outcome.first_node == 2
     trimmed = result.from_start()
-    assert np.array_equal(trimmed.times, result.times[2:]) and trimmed.states.shape[0] == 58
+    assert np.array_equal(trimmed.times, result.times[2:]) and trimmed.states.shape[0] == 198
     radius = load_parameters("Browser", "Jason", "thesis-2025").benchmark["rR"]
     again = trajectory_metrics(result.times, result.states, result.state_names, result.inputs,
                                result.input_names, make_path(PathSpec("lane-switch")),

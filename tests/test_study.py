@@ -1,5 +1,5 @@
-"""Sweeps on a local pool and on a real Dask cluster, resuming after a kill, concurrent
-writers and exports."""
+"""Sweeps on a local pool and on a real Dask cluster, resuming after a kill, interrupts,
+stale claims, concurrent writers and exports."""
 from __future__ import annotations
 
 import json
@@ -16,7 +16,7 @@ import pytest
 
 from nohands.cli import main
 from nohands.studies.reproduce import _studies
-from nohands.studies.store import FINISHED, Store
+from nohands.studies.store import FINISHED, LEASE_S, Store, owner_tag
 from nohands.studies.study import case_id, load_study, make_study, run_study
 
 GRID = """
@@ -140,6 +140,182 @@ def test_killed_sweep_resumes(data_path, tmp_path):
     rows = store.rows("killed")
     assert all(r["status"] in FINISHED for r in rows)
     assert all(r["attempts"] == 1 for r in rows if r["id"] in finished)
+
+
+def _sweep(path: Path, workers: int = 2) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "nohands.cli", "sweep", str(path),
+                             "--workers", str(workers), "--quiet"], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _when_one_finished_and_one_running(store_path: Path, process) -> tuple[Store, set, list]:
+    """Once a case is finished and another running: the store, the finished ids and the
+    sweep's processes (its children included)."""
+    deadline = time.time() + 120
+    while time.time() < deadline and process.poll() is None:
+        time.sleep(0.2)
+        if (store_path / "catalogue.sqlite").is_file():
+            rows = Store(store_path).rows()
+            if (any(r["status"] in FINISHED for r in rows) and
+                    any(r["status"] == "running" for r in rows)):
+                import psutil
+
+                children = psutil.Process(process.pid).children(recursive=True)
+                return (Store(store_path), {r["id"] for r in rows if r["status"] in FINISHED},
+                        children)
+    pytest.fail(f"the sweep never had a case finished and one running: {process.poll()}")
+
+
+def _live(processes) -> list:
+    import psutil
+
+    def live(p):
+        try:
+            return p.is_running() and p.status() != psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return False
+
+    return [p for p in processes if live(p)]
+
+
+def _gone_within(processes, seconds: float) -> bool:
+    deadline = time.time() + seconds
+    while _live(processes) and time.time() < deadline:
+        time.sleep(0.1)
+    return not _live(processes)
+
+
+def test_sweep_main_killed(data_path, tmp_path):
+    """kill -9 of the sweep's main process alone: its workers die with it, claim nothing more,
+    and a rerun completes every case without redoing a finished one."""
+    path = write_study(tmp_path, "orphans")
+    process = _sweep(path)
+    store, finished, children = _when_one_finished_and_one_running(tmp_path / "orphans",
+                                                                  process)
+    assert children
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert _gone_within(children, 10.0), f"left running: {_live(children)}"
+    after = {r["id"]: (r["status"], r["attempts"]) for r in store.rows()}
+    time.sleep(1.0)
+    assert {r["id"]: (r["status"], r["attempts"]) for r in store.rows()} == after
+    finished = {cid for cid, (status, _) in after.items() if status in FINISHED}
+    assert 1 <= len(finished) < 4
+    assert main(["sweep", str(path), "--workers", "1", "--quiet"]) == 0
+    rows = store.rows()
+    assert all(r["status"] in FINISHED for r in rows)
+    assert all(r["attempts"] == 1 for r in rows if r["id"] in finished)
+
+
+@pytest.mark.parametrize("how", ["ctrl-c", "ctrl-c twice", "sigterm"])
+def test_interrupted_sweep(data_path, tmp_path, how):
+    """Ctrl-C (SIGINT to the process group), twice, or SIGTERM to the main process alone:
+    exit 130 promptly with one line; finished cases stay, the others are pending."""
+    path = write_study(tmp_path, "stopped")
+    process = _sweep(path)
+    store, finished, children = _when_one_finished_and_one_running(tmp_path / "stopped",
+                                                                  process)
+    start = time.time()
+    if how == "sigterm":
+        os.kill(process.pid, signal.SIGTERM)
+    else:
+        os.killpg(process.pid, signal.SIGINT)
+        if how == "ctrl-c twice":
+            time.sleep(0.2)
+            os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130 and time.time() - start < 10
+    lines = stderr.strip().splitlines()
+    assert lines[-1].startswith("nohands: interrupted") and "Traceback" not in stderr, stderr
+    assert _gone_within(children, 5.0), f"left running: {_live(children)}"
+    rows = store.rows()
+    assert finished <= {r["id"] for r in rows if r["status"] in FINISHED}
+    assert all(r["status"] in (*FINISHED, "pending") for r in rows)
+    assert any(r["status"] == "pending" for r in rows)
+
+
+def _set_claim(store: Store, cid: str, owner: str, updated: float) -> None:
+    import sqlite3
+
+    with sqlite3.connect(store.path) as db:
+        db.execute("UPDATE cases SET status = 'running', owner = ?, updated = ? WHERE id = ?",
+                   (owner, updated, cid))
+
+
+def test_stale_claims_released(tmp_path):
+    store = Store(tmp_path / "claims")
+    store.add("claims", {c: {"n": i} for i, c in enumerate("abcde")})
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    host, now = socket.gethostname(), time.time()
+    _set_claim(store, "a", f"{host}:{gone.pid}", now)  # its process is gone
+    _set_claim(store, "b", "elsewhere:1", now - LEASE_S - 5)  # lease expired
+    _set_claim(store, "c", "elsewhere:1", now)  # another host, heartbeating
+    _set_claim(store, "d", owner_tag(), now)  # alive and heartbeating
+    _set_claim(store, "e", owner_tag(), now - LEASE_S - 5)  # alive but stuck
+    assert store.release_stale() == 3
+    rows = {r["id"]: r for r in store.rows()}
+    assert {c for c, r in rows.items() if r["status"] == "pending"} == {"a", "b", "e"}
+    assert "process gone" in rows["a"]["error"] and "lease expired" in rows["b"]["error"]
+    assert store.heartbeat("d") and not store.heartbeat("e")
+    assert store.rows(where="id = 'd'")[0]["updated"] > now
+
+
+def test_worker_heartbeat(tmp_path, monkeypatch):
+    """A computing worker renews its claim from a thread."""
+    from nohands.studies import study as study_module
+
+    monkeypatch.setattr(study_module, "HEARTBEAT_S", 0.1)
+    store = Store(tmp_path / "beats")
+    store.add("beats", {"a": {}})
+    assert store.claim("a")
+    claimed = store.rows()[0]["updated"]
+    with study_module._heartbeat(store, "a"):
+        time.sleep(0.5)
+        assert store.rows()[0]["updated"] > claimed + 0.2
+
+
+def test_rerun_waits_for_a_live_claim(tmp_path):
+    """A case running in another live process is waited for, not skipped."""
+    import threading
+
+    study = make_study("waits", {"speed": [12.0]}, {"task": "lane-switch"},
+                       store=tmp_path / "waits")
+    (cid,) = study.ids
+    store = Store(study.store)
+    store.add("waits", study.ids)
+    assert store.claim(cid)
+    threading.Timer(2.0, store.finish, (cid, "converged"),
+                    {"metrics": {"energy_J": 1.0}}).start()
+    start = time.time()
+    assert run_study(study, progress=False) == {"skipped-finished": 0,
+                                                "finished-elsewhere": 1}
+    assert time.time() - start >= 2.0
+
+
+@pytest.mark.parametrize("when", ["iterating", "building"])
+def test_solve_sigterm(data_path, tmp_path, when):
+    """SIGTERM stops ``nohands solve`` like Ctrl-C: 130 and one line; once IPOPT iterates,
+    the run reached so far is saved."""
+    out = tmp_path / "run"
+    process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "solve", "--model",
+                                "single-pin", "--task", "turn", "--nodes", "150",
+                                "--max-iter", "3000", "--out", str(out)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seen = []
+    for line in process.stderr:
+        seen.append(line)
+        if (when == "iterating" and "iter   10" in line) or (
+                when == "building" and line.startswith("model ")):
+            process.send_signal(signal.SIGTERM)
+            break
+    stderr = "".join(seen) + process.communicate(timeout=60)[1]
+    assert process.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1].startswith("nohands: interrupted")
+    assert "Traceback" not in stderr
+    if when == "iterating":
+        record = json.loads((out / "record.json").read_text())
+        assert record["outcome"]["interrupted"] is True
 
 
 def _hammer(root: str, ids: list[str], results) -> None:

@@ -4,8 +4,8 @@ The public API (loaded on first use, so the command line starts quickly):
 
 ``load_parameters``
     numbers for a bicycle, rider and profile (``nohands.parameters``);
-``ModelSpec``, ``RiderSpec``, ``parse_model``
-    what model to build (``nohands.config``);
+``ModelSpec``, ``RiderSpec``, ``LateralForceSpec``, ``TaskSpec``, ``SolverSpec``, ``parse_model``
+    what model, task and solver to use (``nohands.config``);
 ``build_model``
     the symbolic model, cached on disk (``nohands.model``);
 ``stability``

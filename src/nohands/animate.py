@@ -121,6 +121,9 @@ def _ground(ax, scene: Scene) -> None:
 def animate(solution, out: str | Path, fps: int = 25, window: float = 2.5) -> Path:
     """Write a 3D animation (GIF or MP4 by the file's suffix) following the rider."""
     out = Path(out)
+    if isinstance(fps, bool) or not isinstance(fps, int) or not 1 <= fps <= 1000:
+        raise InputError(f"the frame rate must be a whole number of 1 to 1000 frames per "
+                         f"second, got {fps!r}")
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise InputError(f"animation file {out} must end in .gif or .mp4")
     if out.suffix.lower() == ".mp4" and shutil.which("ffmpeg") is None:

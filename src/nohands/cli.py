@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -38,10 +40,106 @@ def _rider(text: str) -> str | None:
 
 
 def _speeds(text: str) -> tuple[float, float, int]:
+    from nohands.spec import check_limit
+
     try:
-        return parse_speeds(text)
+        start, stop, count = parse_speeds(text)
+        check_limit("speed", stop, "the last speed")
+        check_limit("speeds", count, "the number of speeds")
     except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+    return start, stop, count
+
+
+def _limited(key: str, kind: type = float):
+    """An argparse type: a number of ``kind`` within ``nohands.spec.LIMITS[key]``."""
+    def parse(text: str):
+        from nohands.spec import check_limit
+
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid {kind.__name__} value: {text!r}"
+                                             ) from None
+        try:
+            check_limit(key, value, "the value")
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp",
+                  ".eps", ".ps")
+
+
+def _writable(path: Path, what: str) -> None:
+    """Refuse a path whose nearest existing ancestor is not a writable folder."""
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InputError(f"cannot write {what} {path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write {what} {path}: {parent} is not writable")
+
+
+def _output_file(suffixes: tuple[str, ...], what: str):
+    """An argparse type: a file to write, with one of ``suffixes``, in a writable folder."""
+    def parse(text: str) -> str:
+        path = Path(text)
+        try:
+            if not text.strip() or path.is_dir():
+                raise InputError(f"{what} {text!r} is a folder; give a file name")
+            if path.suffix.lower() not in suffixes:
+                raise InputError(f"{what} {text} must end in {', '.join(suffixes)}")
+            _writable(path, what)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+
+    parse.__name__ = "file"
+    return parse
+
+
+def _scheduler(text: str) -> str:
+    """An argparse type: a Dask scheduler address ``[tcp://]HOST:PORT``."""
+    match = re.fullmatch(r"(?:(tcp|tls|ucx|ws|wss)://)?([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:]+\])"
+                         r":(\d{1,5})", text.strip())
+    if match is None or not 0 < int(match.group(3)) < 65536:
+        raise argparse.ArgumentTypeError(f"not a scheduler address: {text!r}; expected "
+                                         "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786")
+    return text.strip()
+
+
+RUN_FILES = ("record.json", "arrays.npz")
+
+
+def _prepare_run_folder(folder: Path, overwrite: bool) -> None:
+    """Refuse a run folder that is a file, not writable or already holds a run (unless
+    ``overwrite``); checked before the solve."""
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--out {folder} is a file, not a folder")
+    _writable(folder / "record.json", "the run folder")
+    if folder.is_dir() and any(folder.iterdir()):
+        if not any((folder / name).exists() for name in RUN_FILES):
+            raise InputError(f"--out {folder} is a folder that holds other files, not a run; "
+                             "give an empty or new folder")
+        if not overwrite:
+            raise InputError(f"--out {folder} already holds a run; give --overwrite to "
+                             "replace it or choose another folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise InputError(f"cannot replace the run in {folder}: it is not writable")
+
+
+def _clear_run_folder(folder: Path) -> None:
+    """Remove the files of the run in ``folder`` (so none of the old run stays behind)."""
+    if folder.is_dir():
+        for item in folder.iterdir():
+            if item.is_file() or item.is_symlink():
+                item.unlink()
 
 
 def _add_subject(parser: argparse.ArgumentParser, model_default: str) -> None:
@@ -49,7 +147,7 @@ def _add_subject(parser: argparse.ArgumentParser, model_default: str) -> None:
                         help="bicycle of the BicycleParameters data set (default: Browser)")
     parser.add_argument("--rider", type=_rider, default="Jason",
                         help="rider of the data set, or 'none' (default: Jason)")
-    parser.add_argument("--model", default=model_default,
+    parser.add_argument("--model", default=None,
                         help=f"rider model: {', '.join(MODEL_NAMES)} or "
                              f"seat=..,torso=..,neck=.. (default: {model_default})")
     parser.add_argument("--profile", default="default", choices=PROFILES,
@@ -116,8 +214,9 @@ def _add_study_commands(sub) -> None:
     """sweep, results, reproduce, animate and fit-seat."""
     sweep = sub.add_parser("sweep", help="run a study (a grid of solve cases), resumable")
     sweep.add_argument("study", metavar="STUDY.toml", help="the study definition")
-    sweep.add_argument("--workers", type=int, default=1, help="local worker processes")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+    sweep.add_argument("--workers", type=_limited("workers", int), default=1,
+                       help="local worker processes")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
                        help="run on this Dask scheduler's workers instead")
     sweep.add_argument("--retry-failed", action="store_true", help="retry failed cases")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -125,11 +224,15 @@ def _add_study_commands(sub) -> None:
     results = sub.add_parser("results", help="list and export stored cases")
     results.add_argument("study", nargs="?", default="results", metavar="STUDY",
                          help="a study TOML or a store folder (default: results/)")
-    results.add_argument("--where", help="SQL filter, e.g. \"status = 'converged'\" or "
-                         "\"json_extract(spec, '$.model') = 'single-pin'\"")
+    results.add_argument("--where", help="filter: conditions on the table's columns joined "
+                         "with and/or, e.g. \"speed = 14 and model = 'single-pin'\" (= != < "
+                         "<= > >=)")
     export = results.add_mutually_exclusive_group()
-    export.add_argument("--csv", metavar="FILE", help="write the table as CSV")
-    export.add_argument("--parquet", metavar="FILE", help="write the table as Parquet")
+    export.add_argument("--csv", metavar="FILE", type=_output_file((".csv",), "--csv"),
+                        help="write the table as CSV")
+    export.add_argument("--parquet", metavar="FILE",
+                        type=_output_file((".parquet", ".pq"), "--parquet"),
+                        help="write the table as Parquet")
     results.add_argument("--json", action="store_true", help="print JSON lines")
 
     from nohands.studies.reproduce import TARGETS
@@ -138,24 +241,55 @@ def _add_study_commands(sub) -> None:
     repro.add_argument("target", choices=TARGETS, help="what to reproduce")
     repro.add_argument("--profile", default="thesis-2025", choices=PROFILES,
                        help="parameter profile (default: thesis-2025)")
-    repro.add_argument("--workers", type=int, default=1, help="local worker processes")
-    repro.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler")
-    repro.add_argument("--starts", type=int, default=3,
+    repro.add_argument("--workers", type=_limited("workers", int), default=1,
+                       help="local worker processes")
+    repro.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
+                       help="a Dask scheduler")
+    repro.add_argument("--starts", type=_limited("starts", int), default=3,
                        help="initial guesses per case (default: 3)")
     repro.add_argument("--out", default="results/reproduce", help="output folder")
     repro.add_argument("--quiet", action="store_true", help="no progress bar")
 
     anim = sub.add_parser("animate", help="3D animation and time-lapse of a stored run")
     anim.add_argument("run", metavar="RUN", help="a run folder")
-    anim.add_argument("--out", help="animation file, .gif or .mp4 (default: RUN/animation.gif)")
-    anim.add_argument("--fps", type=int, default=25, help="frames per second (default: 25)")
+    anim.add_argument("--out", type=_output_file((".gif", ".mp4"), "--out"),
+                      help="animation file, .gif or .mp4 (default: RUN/animation.gif)")
+    anim.add_argument("--fps", type=_limited("fps", int), default=25,
+                      help="frames per second (default: 25)")
     anim.add_argument("--time-lapse", metavar="FILE",
+                      type=_output_file(IMAGE_SUFFIXES, "--time-lapse"),
                       help="also write a time-lapse image (default: RUN/time_lapse.png)")
 
     fit = sub.add_parser("fit-seat", help="fit the CombiJoint factor from hip markers")
     fit.add_argument("markers", metavar="MARKERS.csv",
-                     help="columns time, left_y, left_z, right_y, right_z (m, rear frame)")
+                     help="columns time, left_y, left_z, right_y, right_z (m, rear frame); "
+                     "with --z, the Y file of a motion-capture recording")
+    fit.add_argument("--z", metavar="Z.csv", help="the Z file of a recording: ';'-separated, "
+                     "one row per frame, one column per marker (e.g. the thesis' 3101Y/Z.csv)")
+    fit.add_argument("--markers", dest="marker_numbers", nargs=3, type=int,
+                     metavar=("LEFT", "CENTRE", "RIGHT"), default=(7, 8, 3),
+                     help="recording columns of the left hip, buttocks and right hip "
+                     "(default: 7 8 3, thesis Fig. 1.7)")
+    fit.add_argument("--reference", type=int, default=25,
+                     help="recording column of the frame marker (default: 25)")
+    fit.add_argument("--column-base", type=int, choices=(0, 1), default=0,
+                     help="number of the first recording column (default: 0, as the thesis)")
+    fit.add_argument("--frames", type=_frame_range, metavar="START:STOP",
+                     help="recording rows START..STOP-1, 0-based (thesis: 80:2000)")
+    fit.add_argument("--units", choices=("m", "cm", "mm"), default="m",
+                     help="recording length unit (default: m)")
+    fit.add_argument("--y-axis", choices=("left", "right"), default="left",
+                     help="where the recording's Y axis points for the rider (default: left)")
+    fit.add_argument("--plot", metavar="FILE", help="write thesis Fig. 1.7 and the fit")
     fit.add_argument("--json", action="store_true", help="print JSON")
+
+
+def _frame_range(text: str) -> tuple[int, int]:
+    try:
+        start, stop = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected START:STOP, got {text!r}") from None
+    return start, stop
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -174,13 +308,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_subject(stab, "rigid")
     stab.add_argument("--speeds", default="0:10:101", type=_speeds,
                       help="START:STOP:COUNT in m/s (default: 0:10:101)")
-    stab.add_argument("--spring", type=float, default=0.0,
+    stab.add_argument("--spring", type=_limited("spring"), default=0.0,
                       help="steer spring rate k [N m/rad] (default: 0)")
-    stab.add_argument("--plot", metavar="FILE", help="write a stability plot (PNG, PDF, SVG)")
+    stab.add_argument("--plot", metavar="FILE", type=_output_file(IMAGE_SUFFIXES, "--plot"),
+                      help="write a stability plot (PNG, PDF, SVG)")
 
     solve = sub.add_parser("solve", help="solve a hands-free optimal-control task")
     _add_solve_options(solve)
     solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
+    solve.add_argument("--overwrite", action="store_true",
+                       help="replace the run already in the run folder (its files are removed)")
     solve.add_argument("--json", action="store_true", help="print JSON instead of a table")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
 
@@ -222,7 +359,12 @@ def _cmd_params(args) -> int:
     from nohands.model.assembly import describe
     from nohands.parameters import load_parameters
 
-    spec = parse_model(args.model) if args.rider is not None else None
+    spec = parse_model(args.model or DEFAULT_MODEL)
+    if args.rider is None:
+        if args.model is not None:
+            raise InputError(f"--model {args.model} needs a rider; with --rider none the "
+                             "bicycle has no rider model")
+        spec = None
     par = load_parameters(args.bicycle, args.rider, args.profile, spec)
     variables = describe(ModelSpec(rider=spec))
     bodies = par.bodies()
@@ -296,7 +438,7 @@ def _cmd_stability(args) -> int:
     from nohands.analysis.stability import stability
 
     start, stop, count = args.speeds
-    result = stability(args.model, args.bicycle, args.rider, args.profile,
+    result = stability(args.model or "rigid", args.bicycle, args.rider, args.profile,
                        np.linspace(start, stop, count), args.spring)
     if args.plot:
         from nohands.plots import plot_stability
@@ -383,6 +525,26 @@ def solve_options(args) -> dict:
     return options
 
 
+IPOPT_PRINTING = ("print_user_options", "print_options_documentation",
+                  "print_timing_statistics", "print_advanced_options", "print_info_string")
+
+
+def _check_quiet_ipopt(options: dict) -> None:
+    """With --json, IPOPT must not print to stdout (its output would break the JSON)."""
+    def number(value) -> float:
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            return 0.0
+
+    loud = [f"{k}={v}" for k, v in options.items()
+            if (k == "print_level" and number(v) > 0) or (k == "sb" and v == "no")
+            or (k in IPOPT_PRINTING and v == "yes")]
+    if loud:
+        raise InputError(f"--ipopt {', '.join(loud)}: IPOPT output would break --json; drop "
+                         "it or --json (file_print_level with output_file writes to a file)")
+
+
 def _run_folder(spec, args) -> str:
     """results/<model>_<task>_<speed or duration>_<profile>[_k<spring>]."""
     label = f"{args.speed:g}kmh" if args.speed is not None else f"{spec.task.duration:g}s"
@@ -397,9 +559,15 @@ def _cmd_solve(args) -> int:
     from nohands.plots import plot_run
     from nohands.spec import run_spec
 
-    spec = run_spec(solve_options(args))
+    options = solve_options(args)
+    if args.json:
+        _check_quiet_ipopt(options.get("ipopt") or {})
+    spec = run_spec(options)
+    folder = Path(args.out or _run_folder(spec, args))
+    _prepare_run_folder(folder, args.overwrite)
     result = solve(spec, reporter=Reporter(quiet=args.quiet or args.json))
-    folder = result.save(args.out or _run_folder(spec, args))
+    _clear_run_folder(folder)
+    folder = result.save(folder)
     plot_run(result, folder)
     summary, outcome = result.summary(), result.outcome
     if args.json:
@@ -461,6 +629,12 @@ def _print_solution(result, folder) -> None:
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value:>12}  {unit}")
+    if metrics.get("lag_dominated"):
+        print(f"WARNING: the thesis RMS ({metrics['rms_m']:.3g} m) is far above the geometric "
+              f"RMS ({metrics['rms_geometric_m']:.3g} m): the rider follows the path's shape but "
+              "lags its schedule (average speed "
+              f"{to_kmh(metrics['avg_speed_ms']):.3g} km/h); check the final condition and "
+              "duration")
     print(f"run saved in {folder}")
 
 
@@ -474,10 +648,19 @@ def _cmd_sweep(args) -> int:
     study = load_study(args.study)
     print(f"study {study.name}: {len(study.cases)} cases, store {study.store}",
           file=sys.stderr)
-    counts = run_study(study, workers=args.workers, scheduler=args.scheduler,
-                       retry_failed=args.retry_failed, progress=not args.quiet)
+    try:
+        counts = run_study(study, workers=args.workers, scheduler=args.scheduler,
+                           retry_failed=args.retry_failed, progress=not args.quiet)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the queued cases cancelled, running stopped
+        from nohands.studies.store import FINISHED, Store
+
+        statuses = Store(study.store).statuses(study.ids).values()
+        done = sum(row["status"] in FINISHED for row in statuses)
+        print(f"nohands: interrupted; {done} of {len(study.cases)} cases are finished (kept in "
+              f"{study.store}); run the sweep again to compute the rest", file=sys.stderr)
+        return 130
     print(", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
-    return 1 if counts.get("failed") else 0
+    return 1 if counts.get("failed") or counts.get("interrupted") else 0
 
 
 def _cmd_results(args) -> int:
@@ -485,6 +668,8 @@ def _cmd_results(args) -> int:
 
     rows = load_rows(args.study, args.where)
     if args.csv or args.parquet:
+        if args.parquet and not rows:
+            raise InputError("no cases to write (Parquet needs at least one row)")
         path = export_table(rows, csv_path=args.csv, parquet_path=args.parquet)
         print(f"{len(rows)} cases written to {path}")
     elif args.json:
@@ -502,6 +687,12 @@ def _cmd_reproduce(args) -> int:
                       args.out, progress=not args.quiet)
     for path in files:
         print(path)
+    missing = getattr(files, "without_result", {})
+    if missing:
+        print(f"nohands: reproduce {args.target}: {sum(missing.values())} of {files.cases} "
+              f"cases gave no result ({', '.join(f'{n} {s}' for s, n in sorted(missing.items()))}"
+              "); their cells are '-' (see nohands results)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -512,23 +703,52 @@ def _cmd_animate(args) -> int:
     from nohands.ocp.solution import Solution
 
     run = Solution.load(args.run)
-    out = animate(run, args.out or Path(args.run) / "animation.gif", fps=args.fps)
-    lapse = time_lapse(run, args.time_lapse or Path(args.run) / "time_lapse.png")
+    out = Path(args.out) if args.out else Path(args.run) / "animation.gif"
+    lapse = Path(args.time_lapse) if args.time_lapse else Path(args.run) / "time_lapse.png"
+    for path in (out, lapse):
+        _writable(path, "the animation" if path == out else "the time-lapse")
+        if path.is_dir():
+            raise InputError(f"{path} is a folder; give a file name")
+    out = animate(run, out, fps=args.fps)
+    lapse = time_lapse(run, lapse)
     print(f"{out}\n{lapse}")
     return 0
 
 
 def _cmd_fit_seat(args) -> int:
-    from nohands.analysis.seatfit import fit_seat, read_markers
+    from nohands.analysis.seatfit import (
+        THESIS_FACTOR,
+        fit_seat,
+        plot_seat,
+        read_markers,
+        read_recording,
+    )
 
-    result = fit_seat(read_markers(args.markers))
-    if args.json:
-        print(json.dumps(result.to_dict()))
+    if args.z:
+        left, centre, right = args.marker_numbers
+        markers = read_recording(args.markers, args.z, left, right, args.reference, centre,
+                                 args.frames, args.column_base, args.units, args.y_axis)
     else:
-        print(f"C = {result.factor:.3f} +- {result.standard_error:.3f} rad/m "
-              f"({np.rad2deg(result.factor) / 10:.2f} deg of lean per cm of slide), "
-              f"R^2 {result.r_squared:.3f}, {result.samples} samples; use it with "
-              f"--shift-factor {result.factor:.3f}")
+        if args.frames:
+            raise InputError("--frames selects frames of a recording; give its Z file with --z")
+        markers = read_markers(args.markers)
+    result = fit_seat(markers)
+    plot = plot_seat(markers, result, args.plot) if args.plot else None
+    if args.json:
+        print(json.dumps(result.to_dict() | ({"plot": str(plot)} if plot else {})))
+        return 0
+    block = ("" if np.isnan(result.block_error) else
+             f" (block {result.block_error:.3f}, ordinary {result.standard_error:.3f})")
+    gaps = f", {result.dropped} dropped (marker gaps)" if result.dropped else ""
+    print(f"C = {result.factor:.3f} +- {result.uncertainty:.3f} rad/m{block}, "
+          f"{np.rad2deg(result.factor) / 100:.2f} deg of lean per cm of slide; "
+          f"R^2 {result.r_squared:.3f}, {result.samples} samples{gaps}")
+    away = (f", {(result.factor - THESIS_FACTOR) / result.uncertainty:+.1f} standard errors "
+            "away" if result.uncertainty > 0 else "")
+    print(f"thesis: C = {THESIS_FACTOR} rad/m ({np.rad2deg(THESIS_FACTOR) / 100:.2f} deg/cm)"
+          f"{away}; use the fit with --shift-factor {result.factor:.3f}")
+    if plot:
+        print(f"plot written to {plot}")
     return 0
 
 
@@ -538,7 +758,9 @@ COMMANDS = {"setup": _cmd_setup, "params": _cmd_params, "stability": _cmd_stabil
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status. SIGTERM is handled as Ctrl-C (exit
+    status 130; a solve stops IPOPT and saves the run reached, a sweep stops its cases)."""
+    previous = _terminate_as_interrupt()
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
@@ -547,9 +769,43 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"nohands: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:  # e.g. nohands results --json | head
+        _silence_stdout()
+        print("nohands: error: the output was closed before it was complete (broken pipe)",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("nohands: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _terminate_as_interrupt():
+    """Make SIGTERM raise KeyboardInterrupt (in the main thread); the handler it replaced."""
+    import signal
+
+    try:
+        return signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:  # not the main thread
+        return None
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush does not fail too."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,6 +6,7 @@ A model is named either by one of the thesis names (``single-pin`` ... ``triple-
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 
 from nohands.components import JOINT_CHOICES, joint_class
@@ -148,9 +149,33 @@ METHODS = ("backward-euler", "midpoint")
 BACKENDS = ("exact", "opty")  # exact Hessian (CasADi-compiled), opty with L-BFGS
 
 
+def _real(name: str, value) -> float:
+    """``value`` as a float, if it is a finite number (a bool is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
 def _positive(name: str, value: float) -> None:
-    if not value > 0:
+    if not _real(name, value) > 0:
         raise InputError(f"{name} must be positive, got {value:g}")
+
+
+def _text(name: str, value) -> None:
+    if not isinstance(value, str):
+        raise InputError(f"{name} must be text, got {value!r}")
+
+
+def _pairs(name: str, values, size: int) -> tuple:
+    """``values`` as a tuple of ``size``-tuples (of a name and numbers, or of numbers)."""
+    try:
+        items = tuple(tuple(item) for item in values)
+    except TypeError:
+        items = None
+    if items is None or any(len(item) != size for item in items):
+        raise InputError(f"{name} must be a list of {size}-element entries, got {values!r}")
+    return items
 
 
 @dataclass(frozen=True)
@@ -172,12 +197,15 @@ class PathSpec:
     points: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        _text("the path kind", self.kind)
         require_choice("path kind", self.kind, PATH_KINDS)
+        _real("path lateral", self.lateral)
         for name in ("section", "radius", "length"):
             _positive(f"path {name}", getattr(self, name))
         if self.kind in ("y-of-x", "polyline"):
-            object.__setattr__(self, "points", tuple((float(x), float(y))
-                                                      for x, y in self.points))
+            object.__setattr__(self, "points", tuple(
+                (_real("a path point", x), _real("a path point", y))
+                for x, y in _pairs("path points", self.points, 2)))
             if len(self.points) < 2 or self.points[0] != (0.0, 0.0):
                 raise InputError(f"a {self.kind} path needs at least two points, the first "
                                  "at (0, 0)")
@@ -224,13 +252,28 @@ class TaskSpec:
     wind: WindSpec | None = None
 
     def __post_init__(self) -> None:
+        _text("the task name", self.name)
+        if not isinstance(self.path, PathSpec):
+            raise InputError(f"a task's path must be a path table, got {self.path!r}")
+        if self.wind is not None and not isinstance(self.wind, WindSpec):
+            raise InputError(f"a task's wind must be a wind table, got {self.wind!r}")
         _positive("the duration", self.duration)
         _positive("the tracking weight", self.tracking_weight)
+        if isinstance(self.nodes, bool) or not isinstance(self.nodes, int):
+            raise InputError(f"the number of nodes must be an integer, got {self.nodes!r}")
         if self.nodes < 2:
             raise InputError(f"a task needs at least 2 nodes, got {self.nodes}")
         if self.target_rms is not None:
             _positive("the target RMS", self.target_rms)
-        for name, lower, upper in self.bounds:
+        for name, value in _pairs("the final states", self.final, 2):
+            _text("a final state's name", name)
+            _real(f"the final {name}", value)
+        for name, lower, upper in _pairs("the bounds", self.bounds, 3):
+            _text("a bound's name", name)
+            if isinstance(lower, bool) or isinstance(upper, bool) or not all(
+                    isinstance(v, (int, float)) for v in (lower, upper)):
+                raise InputError(f"the bound of {name} must be numbers, got {lower!r}, "
+                                 f"{upper!r}")
             if not lower <= upper:
                 raise InputError(f"infeasible bounds for {name}: {lower:g} > {upper:g}")
 
@@ -257,6 +300,10 @@ class SolverSpec:
     def __post_init__(self) -> None:
         require_choice("collocation method", self.method, METHODS)
         require_choice("backend", self.backend, BACKENDS)
+        for name in ("max_iter", "starts", "seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise InputError(f"{name} must be an integer, got {value!r}")
         if self.starts < 1:
             raise InputError(f"--starts must be at least 1, got {self.starts}")
         if self.max_iter < 1:

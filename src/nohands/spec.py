@@ -29,8 +29,43 @@ from nohands.config import (
 )
 from nohands.errors import InputError, require_choice
 
-__all__ = ["OPTIONS", "ObjectiveSpec", "Option", "RunSpec", "SubjectSpec", "option_defaults",
-           "run_spec"]
+__all__ = ["LIMITS", "OPTIONS", "ObjectiveSpec", "Option", "RunSpec", "SubjectSpec",
+           "check_limit", "option_defaults", "run_spec"]
+
+# The sizes and magnitudes a solve (and the commands around it) accept, in one place: beyond
+# them a run would not fit in memory or time, or a number is surely a typo. (low, high, unit)
+LIMITS = {
+    "speed": (None, 100.0, "m/s"),
+    "duration": (None, 400.0, "s"),
+    "nodes": (None, 20_000, ""),
+    "spring": (-1e4, 1e4, "N m/rad"),
+    "shift_factor": (None, 1e3, "rad/m"),
+    "rms": (None, 100.0, "m"),
+    "tracking_weight": (None, 1e12, ""),
+    "starts": (1, 1000, ""),
+    "seed": (0, 2**32 - 1, ""),
+    "max_iter": (1, 1_000_000, ""),
+    "speeds": (2, 100_000, "speeds"),  # nohands stability --speeds COUNT
+    "fps": (1, 1000, "frames per second"),  # nohands animate --fps
+    "workers": (1, 256, "processes"),  # nohands sweep/reproduce --workers
+}
+
+
+def check_limit(key: str, value, what: str | None = None) -> None:
+    """Raise an InputError unless ``value`` is a finite number within ``LIMITS[key]``."""
+    low, high, unit = LIMITS[key]
+    what = what or f"option {key}"
+    unit = f" {unit}" if unit else ""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value):
+        raise InputError(f"{what} must be a finite number, got {value!r}")
+    def text(v) -> str:
+        return str(int(v)) if float(v).is_integer() and abs(v) < 1e15 else f"{v:g}"
+
+    if low is not None and value < low:
+        raise InputError(f"{what} must be at least {text(low)}{unit}, got {text(value)}")
+    if value > high:
+        raise InputError(f"{what} must be at most {text(high)}{unit}, got {text(value)}")
 
 
 @dataclass(frozen=True)
@@ -186,8 +221,37 @@ def _checked_options(options: dict) -> dict:
             raise InputError(f"option {key} must be {kind.__name__}, got {value!r}")
         if kind in (int, float):
             value = kind(value)
+            if key in LIMITS:
+                check_limit(key, value)
         checked[key] = value
     return checked
+
+
+def _check_size(task: TaskSpec) -> None:
+    """A task small enough to solve: duration and nodes within ``LIMITS``."""
+    check_limit("duration", task.duration, "the duration")
+    check_limit("nodes", task.nodes, "the number of nodes")
+
+
+def _check_ipopt(options: dict) -> None:
+    """IPOPT options: names as text, values numbers or text."""
+    for key, value in options.items():
+        if not isinstance(key, str) or not key.strip():
+            raise InputError(f"an IPOPT option needs a name, got {key!r}")
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (number or isinstance(value, str)):
+            raise InputError(f"IPOPT option {key} must be a number or text, got {value!r}")
+        if number and not math.isfinite(value):
+            raise InputError(f"IPOPT option {key} must be finite, got {value!r}")
+        if key == "max_iter":
+            check_limit("max_iter", value, "IPOPT option max_iter")
+
+
+def _check_previous(folder: str) -> None:
+    """The stored run of ``previous`` must load (read now, not after the build)."""
+    from nohands.ocp.solution import Solution
+
+    Solution.load(folder)
 
 
 def _task(o: dict) -> TaskSpec:
@@ -238,7 +302,13 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
     if rider is None:
         raise InputError("solving needs a rider (hands-free riding is done by the rider)")
     layout: RiderSpec = parse_model(o["model"])
+    from nohands.ocp.guess import GUESSES
+
+    require_choice("initial guess", o["guess"], GUESSES)
+    if o["ipopt"]:
+        _check_ipopt(o["ipopt"])
     task = _task(o)
+    _check_size(task)
     model = ModelSpec(rider=layout, steer_torque=o["steer_torque"],
                       lateral_force=None if task.wind is None else LateralForceSpec())
     if not layout.actuated and not o["steer_torque"]:
@@ -250,6 +320,8 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
                         starts=o["starts"], seed=o["seed"])
     if o["guess"] == "previous" and o["previous"] is None:
         raise InputError("the 'previous' guess needs a stored solution (previous = RUN)")
+    if o["previous"] is not None:
+        _check_previous(o["previous"])
     given_options = tuple(sorted((k, v) for k, v in given.items() if v is not None))
     return RunSpec(model, subject, task, _objective(o, task), solver, o["previous"],
                    given_options)

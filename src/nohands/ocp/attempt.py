@@ -82,6 +82,10 @@ def _interruptible(problem):
 
 
 def _iteration_limit(problem, hessian: str, warm: bool) -> int:
+    """nohands' limit for this attempt, unless the user gave IPOPT's ``max_iter`` (it wins)."""
+    user = dict(problem.solver.options)
+    if "max_iter" in user:
+        return int(user["max_iter"])
     if hessian == "exact":
         return min(problem.solver.max_iter, EXACT_MAX_ITER)
     return min(problem.solver.max_iter, WARM_MAX_ITER if warm else problem.solver.max_iter)
@@ -98,6 +102,9 @@ def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
     nlp.add_option("max_iter", _iteration_limit(problem, hessian, warm is not None))
     nlp.add_option("warm_start_init_point", "yes" if warm else "no")
     nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
+    for key, value in problem.solver.options:  # options the user gave win over the above
+        if key in ("mu_init", "warm_start_init_point"):
+            nlp.add_option(key, value)
     start = time.perf_counter()
     with _interruptible(problem), problem.weighted(weights):
         if warm is not None:

@@ -8,7 +8,9 @@
   quadrature); the reference code summed all N nodes with dt = duration/N.
 * ``rms_m``: RMS distance from the rear contact at node k to the k-th of N reference points
   on the path (Eq. 2.8, includes longitudinal lag); ``rms_geometric_m``: RMS distance to
-  the nearest point of the path; ``max_lateral_deviation_m``: the largest of those.
+  the nearest point of the path; ``max_lateral_deviation_m``: the largest of those;
+  ``lag_dominated``: the thesis RMS exceeds twice the geometric one by more than 0.5 m (the
+  rider follows the path's shape but not its schedule; ``lag_dominated``).
 * ``avg_speed_ms``: mean of ``-rear_wheel_rate * rR``.
 * ``start``: the first node counted. ``thesis-2025`` imposes the start at node 1, so node 0
   is unconstrained and node 1's speeds are its difference quotient: both are left out (node 0
@@ -21,7 +23,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["declared_rates", "quadrature", "trajectory_metrics"]
+__all__ = ["LAG_MARGIN_M", "declared_rates", "lag_dominated", "quadrature",
+           "trajectory_metrics"]
+
+LAG_MARGIN_M = 0.5  # thesis RMS this far above twice the geometric one: lag-dominated
 
 
 def declared_rates() -> dict[str, str]:
@@ -29,6 +34,13 @@ def declared_rates() -> dict[str, str]:
     from nohands.model.assembly import declared_variables
 
     return {v.name: v.rate for v in declared_variables() if v.kind == "input" and v.rate}
+
+
+def lag_dominated(rms: float, rms_geometric: float) -> bool:
+    """Whether the thesis RMS is far above the geometric one (by more than ``LAG_MARGIN_M``
+    plus twice the geometric RMS): the rider is on the path but far behind (or ahead of)
+    its schedule, e.g. a run that never reaches the end of its path."""
+    return bool(rms > 2.0 * rms_geometric + LAG_MARGIN_M)
 
 
 def quadrature(times: np.ndarray, interval: str) -> np.ndarray:
@@ -69,6 +81,8 @@ def trajectory_metrics(times, states, state_names, inputs, input_names, path,
         "rms_m": float(np.sqrt(np.mean(lag**2))),
         "rms_geometric_m": float(np.sqrt(np.mean(distance**2))),
         "max_lateral_deviation_m": float(np.max(distance)),
+        "lag_dominated": lag_dominated(float(np.sqrt(np.mean(lag**2))),
+                                       float(np.sqrt(np.mean(distance**2)))),
         "avg_speed_ms": float(np.mean(-column["rear_wheel_rate"] * rear_radius)),
         "min_steer_deg": float(np.min(steer[before])) if before.any() else None,
         "min_yaw_deg": float(np.min(yaw[before])) if before.any() else None,

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -140,8 +142,13 @@ class Solution:
         from nohands.spec import RunSpec
 
         folder = Path(folder)
+        if not folder.is_dir():
+            raise InputError(f"run folder {folder} not found" if not folder.exists() else
+                             f"{folder} is a file, not a run folder")
         try:
             record = json.loads((folder / "record.json").read_text())
+            if not isinstance(record, dict):
+                raise ValueError("record.json does not hold a record")
             with np.load(folder / "arrays.npz") as arrays:
                 data = {key: arrays[key] for key in arrays.files}
             n = len(data["times"])
@@ -154,13 +161,16 @@ class Solution:
             spec = _legacy_spec(record) if legacy else (
                 None if record["spec"] is None else RunSpec.from_dict(record["spec"]))
             outcome = Outcome.from_dict(record if legacy else record["outcome"])
-        except (OSError, ValueError, KeyError, TypeError, EOFError) as exc:
+            if n < 2 or any(len(a) != n for a in (arrays[1], arrays[3], arrays[5])):
+                raise ValueError("the arrays do not have one row per time")
+            extra = {key: kind(record.get(key, kind())) for key, kind in (
+                ("metrics", dict), ("verification", dict), ("timings", dict),
+                ("starts", tuple), ("calibration", tuple), ("versions", dict),
+                ("created", str))}
+        except (OSError, ValueError, KeyError, TypeError, EOFError, AttributeError,
+                IndexError, zipfile.BadZipFile, zlib.error) as exc:
             raise InputError(f"{folder} is not a readable run folder ({exc})") from None
-        return cls(*arrays, spec=spec, outcome=outcome, metrics=record.get("metrics", {}),
-                   verification=record.get("verification", {}),
-                   timings=record.get("timings", {}), starts=tuple(record.get("starts", ())),
-                   calibration=tuple(record.get("calibration", ())),
-                   versions=record.get("versions", {}), created=record.get("created", ""))
+        return cls(*arrays, spec=spec, outcome=outcome, **extra)
 
 
 def _legacy_spec(record: dict):

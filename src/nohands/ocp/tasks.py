@@ -7,7 +7,9 @@ length over the speed unless given; the default is 50 nodes per second.
 """
 from __future__ import annotations
 
+import math
 import tomllib
+from dataclasses import fields as fields_of
 from dataclasses import replace
 from pathlib import Path as FilePath
 
@@ -58,11 +60,18 @@ def make_task(name: str, speed: float | None = None, duration: float | None = No
 
 def _duration(path: PathSpec, speed, duration, default, what: str) -> float:
     """The duration [s]: given, or path length / speed, or the task's default."""
+    for name, value in (("speed", speed), ("duration", duration)):
+        if value is not None and (isinstance(value, bool) or not isinstance(
+                value, (int, float)) or not math.isfinite(value)):
+            raise InputError(f"the {name} must be a finite number, got {value!r}")
     if speed is not None and not speed > 0:
         raise InputError(f"the speed must be positive, got {speed:g} m/s")
     if duration is None:
         if speed is not None:
             duration = make_path(path).length / speed
+            if not math.isfinite(duration):
+                raise InputError(f"the speed {speed:g} m/s is too small: the duration "
+                                 "would be infinite")
         elif default is not None:
             duration = default
         else:
@@ -73,7 +82,12 @@ def _duration(path: PathSpec, speed, duration, default, what: str) -> float:
 
 
 def _nodes(nodes, duration: float) -> int:
-    return int(round(NODES_PER_SECOND * duration) if nodes is None else nodes)
+    if nodes is None:
+        return round(NODES_PER_SECOND * duration)
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, float)) or not math.isfinite(
+            nodes) or nodes != int(nodes):
+        raise InputError(f"the number of nodes must be an integer, got {nodes!r}")
+    return int(nodes)
 
 
 def _with_bounds(task: TaskSpec, bounds) -> TaskSpec:
@@ -91,12 +105,7 @@ def load_task(path: str | FilePath, speed: float | None = None, duration: float 
     tables; ``speed`` [m/s] may replace ``duration``; a ``base`` key starts from a thesis
     task). ``speed`` or ``duration``, ``nodes`` and ``bounds`` given here override the
     file's."""
-    try:
-        data = tomllib.loads(FilePath(path).read_text())
-    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
-        raise InputError(f"task file {path} not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"task file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "task file")
     if speed is not None or duration is not None:
         data = {k: v for k, v in data.items() if k not in ("speed", "duration")}
         data.update({k: v for k, v in (("speed", speed), ("duration", duration))
@@ -105,13 +114,50 @@ def load_task(path: str | FilePath, speed: float | None = None, duration: float 
         data["nodes"] = nodes
     try:
         return _with_bounds(_task_from_dict(data), bounds)
-    except (TypeError, KeyError, ValueError, AttributeError) as exc:
-        if isinstance(exc, InputError):
-            raise
+    except InputError as exc:
+        raise InputError(f"task file {path}: {exc}") from None
+    except (TypeError, KeyError, ValueError, AttributeError, OverflowError) as exc:
         raise InputError(f"task file {path}: {exc}") from None
 
 
+def read_toml(path: str | FilePath, what: str) -> dict:
+    """The table of a TOML file; an InputError for a missing, unreadable or invalid file."""
+    path = FilePath(path)
+    if path.is_dir():
+        raise InputError(f"{what} {path} is a folder, not a TOML file")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (FileNotFoundError, NotADirectoryError):
+        raise InputError(f"{what} {path} not found") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{what} {path} is not a text (TOML) file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{what} {path} is not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise InputError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+
+
+def _table(data: dict, key: str) -> dict:
+    """``data[key]`` if it is a table (an InputError otherwise)."""
+    value = data.pop(key)
+    if not isinstance(value, dict):
+        raise InputError(f"{key} must be a table ([{key}] or {key} = {{...}}), got {value!r}")
+    return value
+
+
 MOVED_KEYS = {"steer_stiffness": "spring", "steer_damping": "spring"}
+
+
+def _path_end(spec: PathSpec) -> tuple[tuple[str, float], ...]:
+    """A user path's default final condition: its end point, and its heading there as yaw
+    (without it the run need not reach the end: a 'converged' ride at 1.7 km/h)."""
+    geometry = make_path(spec)
+    x_end, y_end = geometry.end
+    if hasattr(geometry, "slope"):  # y(x): the exact tangent
+        yaw = float(np.arctan(geometry.slope(np.array([x_end]))[0]))
+    else:
+        yaw = float(geometry.headings(1001)[-1])
+    return (("x", float(x_end)), ("y", float(y_end)), ("yaw", yaw))
 
 
 def _task_from_dict(data: dict) -> TaskSpec:
@@ -125,37 +171,71 @@ def _task_from_dict(data: dict) -> TaskSpec:
     unknown = set(data) - known
     if unknown:
         raise InputError(f"unknown task keys {', '.join(sorted(unknown))}")
-    bounds = {name: tuple(map(float, pair)) for name, pair in data.pop("bounds", {}).items()}
+    bounds = {}
+    for name, pair in (_table(data, "bounds") if "bounds" in data else {}).items():
+        if not (isinstance(pair, list) and len(pair) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair)):
+            raise InputError(f"bound {name!r} must be [lower, upper], got {pair!r}")
+        bounds[name] = (float(pair[0]), float(pair[1]))
     base_name = data.pop("base", None)
+    if base_name is not None and not isinstance(base_name, str):
+        raise InputError(f"base must be a thesis task's name, got {base_name!r}")
     speed, duration, nodes = (data.pop(k, None) for k in ("speed", "duration", "nodes"))
     if base_name is not None:
         task = make_task(base_name, speed=speed, duration=duration, nodes=nodes,
                          bounds=bounds)
     else:
-        path = PathSpec(**{k: (tuple(map(tuple, v)) if k == "points" else v)
-                           for k, v in data.pop("path").items()})
+        if "path" not in data:
+            raise InputError("a task needs a [path] table (or a base task)")
+        path = _table(data, "path")
+        unknown = set(path) - {f.name for f in fields_of(PathSpec)}
+        if unknown:
+            raise InputError(f"unknown path keys {', '.join(sorted(unknown))}")
+        path = PathSpec(**path)
         duration = _duration(path, speed, duration, None, "a task")
         task = TaskSpec(name=data.pop("name", "custom"), path=path, duration=duration,
-                        nodes=_nodes(nodes, duration),
+                        nodes=_nodes(nodes, duration), final=_path_end(path),
                         bounds=tuple((n, lo, hi) for n, (lo, hi) in bounds.items()))
     fields = {}
     if "wind" in data:
-        fields["wind"] = WindSpec(**data.pop("wind"))
+        wind = _table(data, "wind")
+        unknown = set(wind) - {f.name for f in fields_of(WindSpec)}
+        if unknown:
+            raise InputError(f"unknown wind keys {', '.join(sorted(unknown))}")
+        for key, value in wind.items():
+            ok = isinstance(value, str) if key in ("kind", "expression") else (
+                isinstance(value, (int, float)) and not isinstance(value, bool)
+                and math.isfinite(value))
+            if not ok:
+                raise InputError(f"wind {key} has a wrong type of value: {value!r}")
+        fields["wind"] = WindSpec(**wind)
     if "final" in data:
-        fields["final"] = tuple((n, float(v)) for n, v in data.pop("final").items())
+        final = _table(data, "final")
+        for name, value in final.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"the final {name} must be a number, got {value!r}")
+        fields["final"] = tuple((n, float(v)) for n, v in final.items())
+    for key in ("tracking_weight", "target_rms"):
+        value = data.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(
+                value, (int, float))):
+            raise InputError(f"{key} must be a number, got {value!r}")
     fields.update(data)
     return replace(task, **fields)
 
 
-def default_bounds(task: TaskSpec, variables) -> dict[str, tuple[float, float]]:
+def default_bounds(task: TaskSpec, variables, profile: dict | None = None
+                   ) -> dict[str, tuple[float, float]]:
     """Bounds of a model's states and inputs (``variables``, a model's table of
     ``Variable``): each variable's default bound (thesis Eq. 2.11), x and y from the path's
-    extent, then the task's overrides."""
+    extent, then a profile's own bounds (``profile``, e.g. the reference code's), then the
+    task's overrides."""
     x_min, x_max, y_min, y_max = make_path(task.path).extent()
     variables = [v for v in variables if v.kind in ("coordinate", "speed", "input")]
     bounds = {v.name: (v.lower, v.upper) for v in variables if v.bounded}
     path_bounds = {"x": (x_min - 0.2, x_max + 0.2), "y": (y_min - 0.5, y_max + 0.5)}
     bounds.update({n: b for n, b in path_bounds.items() if n in {v.name for v in variables}})
+    bounds.update(profile or {})
     known = {v.name for v in variables}
     for name, lower, upper in task.bounds:
         if name not in known:

@@ -18,7 +18,7 @@ from nohands.errors import InputError, require_choice
 from nohands.studies.store import Store
 from nohands.studies.study import make_study, run_study
 
-__all__ = ["TARGETS", "reproduce"]
+__all__ = ["TARGETS", "Reproduced", "reproduce"]
 
 SPEEDS = (8.0, 10.0, 12.0, 14.0, 16.0, 19.5)  # km/h
 DURATIONS = {8.0: 14.0, 10.0: 11.0, 12.0: 9.2, 14.0: 7.8, 16.0: 6.9, 19.5: 5.7}  # s
@@ -91,25 +91,52 @@ def _studies(target: str, profile: str, starts: int, store: Path):
 def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
               scheduler: str | None = None, starts: int = 3,
               out: str | Path = "results/reproduce", progress: bool = True) -> list[Path]:
-    """Run (or reuse) a target's cases and write its tables and figure; returns the files."""
+    """Run (or reuse) a target's cases and write its tables and figure; returns the files
+    (a ``Reproduced`` list: ``cases`` run and ``without_result``, the cases that gave no
+    value, by status)."""
     require_choice("target", target, TARGETS)
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise InputError(f"starts must be a whole number >= 1 (initial guesses per case), "
+                         f"got {starts!r}")
     if target == "all":
-        return [path for name in TARGETS[:-1]
-                for path in reproduce(name, profile, workers, scheduler, starts, out,
-                                      progress)]
+        parts = [reproduce(name, profile, workers, scheduler, starts, out, progress)
+                 for name in TARGETS[:-1]]
+        merged = Reproduced(path for part in parts for path in part)
+        for part in parts:
+            merged.cases += part.cases
+            for status, count in part.without_result.items():
+                merged.without_result[status] = merged.without_result.get(status, 0) + count
+        return merged
     folder = Path(out) / profile / target
     folder.mkdir(parents=True, exist_ok=True)
     if target == "stability":
-        return _stability(folder, profile)
+        return Reproduced(_stability(folder, profile))
     study = _studies(target, profile, starts, Path(out) / profile / "store")
     run_study(study, workers=workers, scheduler=scheduler, progress=progress)
     rows = {(r["spec"]["model"], r["spec"]["task"], r["spec"]["speed"], r["spec"]["spring"]):
             r for r in Store(study.store).rows(study.name)}
     if target == "table-3.2":
         rows = _recheck_turns(rows, study, workers, scheduler, progress)
-    return {"table-3.1": _lane_table, "table-c.1": _lane_table, "table-3.2": _turn_table,
-            "crosswind": _crosswind_table, "sprung-lane-switch": _sprung_lane_table,
-            "sprung-crosswind": _sprung_crosswind_table}[target](rows, folder, target)
+    files = Reproduced({"table-3.1": _lane_table, "table-c.1": _lane_table,
+                        "table-3.2": _turn_table, "crosswind": _crosswind_table,
+                        "sprung-lane-switch": _sprung_lane_table,
+                        "sprung-crosswind": _sprung_crosswind_table}[target](rows, folder,
+                                                                             target))
+    files.cases = len(rows)
+    for row in rows.values():
+        if row["status"] not in ("converged", "not-calibrated"):
+            files.without_result[row["status"]] = files.without_result.get(row["status"], 0) + 1
+    return files
+
+
+class Reproduced(list):
+    """The files a reproduction wrote, with the number of ``cases`` and the cases that gave
+    no value (``without_result``: status to count; their cells are '-')."""
+
+    def __init__(self, files=()) -> None:
+        super().__init__(files)
+        self.cases = 0
+        self.without_result: dict[str, int] = {}
 
 
 def _recheck_turns(rows: dict, study, workers: int, scheduler: str | None,

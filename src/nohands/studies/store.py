@@ -2,12 +2,15 @@
 
 A store is a directory with ``catalogue.sqlite`` and ``runs/<case id>/`` (run folders as
 written by ``Solution.save``). A case's id is a hash of its spec, so the same case is never
-computed twice. Status of a case: ``pending``, ``running`` (claimed by a worker),
-``converged``, ``not-calibrated`` (converged, but the target RMS was missed) and
-``not-converged`` (finished: a solve that ran to its end) and ``failed``
-(an error or an interruption; retried only when asked). The run folder is written before
-its row says finished, and SQLite (WAL journal, immediate transactions) keeps concurrent
-workers safe, so a killed process loses at most the cases it was computing.
+computed twice. Status of a case: ``pending``, ``running`` (claimed by a worker, ``owner``
+``host:pid``), ``converged``, ``not-calibrated`` (converged, but the target RMS was missed),
+``not-converged`` (finished: a solve that ran to its end) and ``failed`` (an error; retried
+only when asked); an interrupted case goes back to ``pending``. A claim is a lease: the
+worker renews ``updated`` every ``HEARTBEAT_S`` while it computes, and ``release_stale``
+returns a claim to ``pending`` when its owner process on this host is gone or its lease is
+older than ``LEASE_S``. The run folder is written before its row says finished, and SQLite
+(WAL journal, immediate transactions) keeps concurrent workers safe, so a killed process
+loses at most the cases it was computing.
 """
 from __future__ import annotations
 
@@ -19,9 +22,11 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["FINISHED", "Store"]
+__all__ = ["FINISHED", "HEARTBEAT_S", "LEASE_S", "Store"]
 
 FINISHED = ("converged", "not-calibrated", "not-converged")
+HEARTBEAT_S = 5.0  # a worker renews its claim this often while it computes
+LEASE_S = 60.0  # a claim not renewed for this long is stale (its owner is gone or stuck)
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS cases (
     id TEXT PRIMARY KEY,
@@ -57,6 +62,7 @@ class Store:
         self.runs = self.root / "runs"
         self.runs.mkdir(parents=True, exist_ok=True)
         self.path = self.root / "catalogue.sqlite"
+        _check_catalogue(self.path)
         with self._connect() as db:
             db.executescript(SCHEMA)
             columns = {row["name"] for row in db.execute("PRAGMA table_info(cases)")}
@@ -95,18 +101,43 @@ class Store:
                 [(cid, study, json.dumps(spec, sort_keys=True), now)
                  for cid, spec in cases.items()])
 
-    def release_stale(self) -> int:
-        """Return ``running`` cases whose owner process on this host is gone to ``pending``."""
-        host = socket.gethostname()
+    def release_stale(self, lease: float = LEASE_S) -> int:
+        """Return to ``pending`` the ``running`` cases whose owner process on this host is gone
+        or whose lease (last heartbeat) is older than ``lease`` seconds; returns how many."""
+        host, now = socket.gethostname(), time.time()
         stale = []
         with self._transaction() as db:
-            for row in db.execute("SELECT id, owner FROM cases WHERE status = 'running'"):
-                owner_host, _, pid = (row["owner"] or ":").partition(":")
-                if owner_host == host and not _alive(int(pid or 0)):
-                    stale.append(row["id"])
-            db.executemany("UPDATE cases SET status = 'pending', owner = NULL WHERE id = ?",
-                           [(cid,) for cid in stale])
+            for row in db.execute("SELECT id, owner, updated FROM cases "
+                                  "WHERE status = 'running'"):
+                owner_host, _, pid = (row["owner"] or ":").rpartition(":")
+                gone = owner_host == host and not _alive(_pid(pid))
+                if gone or row["updated"] < now - lease:
+                    stale.append((f"claim of {row['owner']} released "
+                                  f"({'process gone' if gone else 'lease expired'})", now,
+                                  row["id"]))
+            db.executemany("UPDATE cases SET status = 'pending', owner = NULL, error = ?, "
+                           "updated = ? WHERE id = ? AND status = 'running'", stale)
         return len(stale)
+
+    def heartbeat(self, case_id: str) -> bool:
+        """Renew this process's claim on a case; whether it still holds it."""
+        with self._transaction() as db:
+            cursor = db.execute("UPDATE cases SET updated = ? WHERE id = ? AND "
+                                "status = 'running' AND owner = ?",
+                                (time.time(), case_id, owner_tag()))
+            return cursor.rowcount == 1
+
+    def statuses(self, ids) -> dict[str, dict]:
+        """Case id -> ``{"status", "owner", "updated"}`` of the given cases."""
+        ids = list(ids)
+        found = {}
+        with self._connect() as db:
+            for start in range(0, len(ids), 500):
+                chunk = ids[start:start + 500]
+                for row in db.execute("SELECT id, status, owner, updated FROM cases WHERE id "
+                                      f"IN ({', '.join('?' * len(chunk))})", chunk):
+                    found[row["id"]] = {k: row[k] for k in ("status", "owner", "updated")}
+        return found
 
     def claim(self, case_id: str, retry_failed: bool = False) -> bool:
         """Mark a case as running by this process, if it still needs computing."""
@@ -134,17 +165,19 @@ class Store:
                 (status, encoded(outcome), encoded(metrics), encoded(verification),
                  encoded(timings), run, error, time.time(), case_id))
 
-    def rows(self, study: str | None = None, where: str | None = None) -> list[dict]:
-        """Cases (optionally of one study, filtered by an SQL ``where`` clause on the
-        columns or on ``json_extract(spec|outcome|metrics|verification, '$.key')``), oldest
-        first."""
+    def rows(self, study: str | None = None, where: str | None = None,
+             params: tuple = ()) -> list[dict]:
+        """Cases (optionally of one study, filtered by an SQL ``where`` clause with ``?``
+        placeholders bound to ``params``; user text goes through
+        ``nohands.studies.results.parse_where``, never in here), oldest first."""
         query = "SELECT * FROM cases"
-        clauses, params = [], []
+        clauses, params, params_given = [], [], list(params)
         if study is not None:
             clauses.append("study = ?")
             params.append(study)
         if where:
             clauses.append(f"({where})")
+            params.extend(params_given)
         if clauses:
             query += " WHERE " + " AND ".join(clauses)
         with self._connect() as db:
@@ -153,26 +186,76 @@ class Store:
             except sqlite3.Error as exc:
                 from nohands.errors import InputError
 
-                raise InputError(f"bad --where clause {where!r}: {exc}") from None
-        return [_decoded(row) for row in found]
+                raise InputError(f"store {self.root}: the query failed ({exc})") from None
+        return [_decoded(row, self.root) for row in found]
 
     def run_folder(self, case_id: str) -> Path:
         """Where a case's run folder goes."""
         return self.runs / case_id
 
 
-def _decoded(row: sqlite3.Row) -> dict:
+def _decoded(row: sqlite3.Row, root: Path | None = None) -> dict:
     out = dict(row)
     for key in JSON_COLUMNS:
-        out[key] = json.loads(out[key]) if out[key] else None
+        try:
+            out[key] = json.loads(out[key]) if out[key] else None
+        except (TypeError, ValueError) as exc:
+            from nohands.errors import InputError
+
+            raise InputError(f"store {root}: case {out.get('id')} has invalid JSON in its "
+                             f"{key} column ({exc})") from None
+        if key == "spec" and out[key] is not None and not isinstance(out[key], dict):
+            from nohands.errors import InputError
+
+            raise InputError(f"store {root}: case {out.get('id')}'s spec is not a table")
     return out
 
 
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def _check_catalogue(path: Path) -> None:
+    """An existing catalogue must be an SQLite database with nohands' ``cases`` table (or
+    none yet); anything else is reported, never written over."""
+    from nohands.errors import InputError
+
+    if path.is_dir():
+        raise InputError(f"{path} is a folder, not a result store's catalogue")
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with path.open("rb") as handle:
+        header = handle.read(len(SQLITE_HEADER))
+    if header != SQLITE_HEADER:
+        raise InputError(f"{path} is not an SQLite database: not a nohands result store")
+    try:
+        db = sqlite3.connect(path, timeout=60.0)
+        try:
+            tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master "
+                                                 "WHERE type = 'table'")}
+        finally:
+            db.close()
+    except sqlite3.DatabaseError as exc:
+        raise InputError(f"{path} is a damaged SQLite database ({exc})") from None
+    if tables and "cases" not in tables:
+        raise InputError(f"{path} is an SQLite database without a cases table: not a "
+                         "nohands result store")
+
+
+def _pid(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        return 0
+
+
 def _alive(pid: int) -> bool:
-    """Whether a process runs (a zombie left by a killed parent does not)."""
+    """Whether a process runs (a zombie left by a killed parent does not; a reused pid does,
+    until the claim's lease expires)."""
     import psutil
 
     try:
         return pid > 0 and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
     except psutil.NoSuchProcess:
         return False
+    except psutil.AccessDenied:  # another user's: it runs; its lease decides
+        return True

@@ -23,10 +23,12 @@ speed and a duration is solved for the duration; its speed labels it (the thesis
 from __future__ import annotations
 
 import itertools
+import os
 import sys
-import tomllib
+import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, as_completed, wait
+from contextlib import contextmanager, suppress
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -34,7 +36,7 @@ from pathlib import Path
 from nohands.errors import InputError
 from nohands.files import content_key
 from nohands.spec import option_defaults
-from nohands.studies.store import FINISHED, Store
+from nohands.studies.store import FINISHED, HEARTBEAT_S, Store
 
 __all__ = ["CASE_KEYS", "Study", "case_id", "load_study", "run_case", "run_study"]
 
@@ -88,13 +90,49 @@ def _checked(values: dict, where: str) -> dict:
     return values
 
 
+def _same_value(value) -> str:
+    """A key under which equal values are one (14 and 14.0 are one speed)."""
+    import json
+
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"number:{float(value)!r}"
+    return json.dumps(value, sort_keys=True, default=repr)
+
+
+def _table(value, what: str) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(f"{what} must be a table, got {value!r}")
+    return value
+
+
 def make_study(name: str, grid: dict, settings: dict | None = None,
                overrides: list[dict] | None = None, store: str | Path | None = None) -> Study:
-    """A study from a grid (key -> list of values), shared settings and overrides."""
-    settings = dict(settings or {})
+    """A study from a grid (key -> non-empty list of values; equal values count once), shared
+    settings and overrides; every case's options are checked before anything runs."""
+    from nohands.spec import _checked_options
+
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"a study's name must be text, got {name!r}")
+    if store is not None and not isinstance(store, (str, Path)):
+        raise InputError(f"a study's store must be a folder name, got {store!r}")
+    grid = dict(_table(grid, f"the grid of study {name!r}"))
+    if not grid:
+        raise InputError(f"study {name!r} has an empty [grid]; give at least one key with a "
+                         "list of values, e.g. speed = [12, 14]")
+    settings = dict(_table(settings or {}, f"the settings of study {name!r}"))
+    if overrides is not None and not (isinstance(overrides, list) and all(
+            isinstance(o, dict) for o in overrides)):
+        raise InputError(f"the overrides of study {name!r} must be [[override]] tables")
+    for override in overrides or []:
+        _table(override.get("when", {}), "an override's 'when'")
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
             raise InputError(f"grid entry {key!r} must be a non-empty list")
+    for key, values in list(grid.items()):
+        distinct: dict[str, object] = {}
+        for value in values:
+            distinct.setdefault(_same_value(value), value)
+        grid[key] = list(distinct.values())
     keys = list(grid)
     cases = []
     for combo in itertools.product(*(grid[k] for k in keys)):
@@ -105,6 +143,12 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
             if all(case[k] == v for k, v in when.items()):
                 case.update(_checked({k: v for k, v in override.items() if k != "when"},
                                      "an override"))
+        try:
+            _checked_options(case)
+            _checked_options(case_options(case))
+        except InputError as exc:
+            raise InputError(f"study {name!r}, case {dict(zip(keys, combo, strict=True))}: "
+                             f"{exc}") from None
         cases.append(case)
     unique = list({case_id(c): c for c in cases}.values())
     return Study(name, unique, Path(store) if store else Path("results") / name)
@@ -112,13 +156,13 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
 
 def load_study(path: str | Path) -> Study:
     """A study from a TOML file."""
+    from nohands.ocp.tasks import read_toml
+
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"study file {path} not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"study file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "study file")
+    if "grid" not in data:
+        raise InputError(f"study file {path} has no [grid]; give at least one key with a list "
+                         "of values, e.g. speed = [12, 14]")
     unknown = set(data) - {"name", "store", "grid", "settings", "override"}
     if unknown:
         raise InputError(f"unknown study keys {', '.join(sorted(unknown))} in {path}")
@@ -126,58 +170,206 @@ def load_study(path: str | Path) -> Study:
                       data.get("settings"), data.get("override"), data.get("store"))
 
 
+# --- the workers -------------------------------------------------------------------------
+# A pool worker dies with the sweep's process (SIGKILL on the parent's death, on Linux; a
+# watcher thread elsewhere). SIGINT and SIGTERM ask it to stop: IPOPT stops at its next
+# iteration (``nohands.ocp.attempt``), a model build is interrupted, and the case goes back
+# to ``pending``; a stopped worker claims no more cases.
+_WORKER = {"parent": 0, "stopping": False, "solving": False, "raised": False}
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _worker_init(parent: int) -> None:
+    """Pool initializer: die with ``parent``, stop on SIGINT/SIGTERM."""
+    import signal
+
+    _WORKER["parent"] = parent
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _worker_stop)
+    if not _die_with_parent():
+        import threading
+
+        threading.Thread(target=_watch_parent, daemon=True, name="nohands-parent").start()
+    if not _parent_alive():  # died before the above took effect
+        os._exit(1)
+
+
+def _die_with_parent() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies; whether it could."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _parent_alive() -> bool:
+    parent = _WORKER["parent"]
+    if not parent:
+        return True
+    if os.name == "posix":
+        return os.getppid() == parent
+    from nohands.studies.store import _alive
+
+    return _alive(parent)
+
+
+def _watch_parent() -> None:
+    while _parent_alive():
+        time.sleep(1.0)
+    os._exit(1)
+
+
+def _worker_stop(signum, frame) -> None:
+    """A pool worker's SIGINT/SIGTERM: claim nothing more; interrupt a solve once."""
+    _WORKER["stopping"] = True
+    if _WORKER["solving"] and not _WORKER["raised"]:
+        _WORKER["raised"] = True
+        raise KeyboardInterrupt
+
+
+@contextmanager
+def _heartbeat(store: Store, cid: str):
+    """Renew the claim on ``cid`` every ``HEARTBEAT_S`` from a thread while the body runs."""
+    import threading
+
+    done = threading.Event()
+
+    def beat() -> None:
+        while not done.wait(HEARTBEAT_S):
+            with suppress(Exception):  # a busy store: the next beat renews it
+                store.heartbeat(cid)
+
+    thread = threading.Thread(target=beat, daemon=True, name=f"nohands-heartbeat-{cid}")
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+
+
+@contextmanager
+def _solving():
+    """A solve: a stop request interrupts it (raises KeyboardInterrupt)."""
+    _WORKER["solving"] = True
+    try:
+        if _WORKER["stopping"]:  # asked to stop while claiming
+            raise KeyboardInterrupt
+        yield
+    finally:
+        _WORKER["solving"] = False
+
+
 def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) -> dict:
-    """Compute one case (in a worker) and record it; returns ``{"id", "status"}``."""
+    """Compute one case (in a worker) and record it; returns ``{"id", "status"}``: a final
+    status, ``skipped`` (claimed elsewhere or finished), ``interrupted`` (back to
+    ``pending``) or ``cancelled`` (the worker was stopping: not claimed)."""
     from nohands.ocp import Reporter, solve
     from nohands.spec import run_spec
 
     store = Store(store_root)
+    if _WORKER["stopping"] or not _parent_alive():
+        return {"id": cid, "status": "cancelled"}
     if not store.claim(cid, retry_failed):
         return {"id": cid, "status": "skipped"}
-    try:
-        result = solve(run_spec(case_options(case)), reporter=Reporter(quiet=True))
-    except KeyboardInterrupt:
-        store.finish(cid, "pending", error="interrupted")
-        raise
-    except Exception as exc:  # recorded, not raised: one bad case must not stop a sweep
-        store.finish(cid, "failed", error=f"{type(exc).__name__}: {exc}\n"
-                     f"{traceback.format_exc(limit=3)}")
-        return {"id": cid, "status": "failed"}
-    outcome = result.outcome
-    if outcome.interrupted:
-        store.finish(cid, "pending", error="interrupted")
-        return {"id": cid, "status": "interrupted"}
-    folder = result.save(store.run_folder(cid))
-    status = ("not-converged" if not outcome.converged else
-              "not-calibrated" if outcome.calibrated is False else "converged")
-    store.finish(cid, status, outcome=asdict(outcome), metrics=result.metrics,
-                 verification=result.verification, timings=result.timings, run=str(folder))
+    with _heartbeat(store, cid):
+        try:
+            with _solving():
+                result = solve(run_spec(case_options(case)), reporter=Reporter(quiet=True))
+        except KeyboardInterrupt:
+            store.finish(cid, "pending", error="interrupted")
+            if _WORKER["parent"]:  # a pool worker asked to stop: the sweep knows
+                return {"id": cid, "status": "interrupted"}
+            raise
+        except Exception as exc:  # recorded, not raised: one bad case must not stop a sweep
+            store.finish(cid, "failed", error=f"{type(exc).__name__}: {exc}\n"
+                         f"{traceback.format_exc(limit=3)}")
+            return {"id": cid, "status": "failed"}
+        outcome = result.outcome
+        if outcome.interrupted:
+            store.finish(cid, "pending", error="interrupted")
+            return {"id": cid, "status": "interrupted"}
+        folder = result.save(store.run_folder(cid))
+        status = ("not-converged" if not outcome.converged else
+                  "not-calibrated" if outcome.calibrated is False else "converged")
+        store.finish(cid, status, outcome=asdict(outcome), metrics=result.metrics,
+                     verification=result.verification, timings=result.timings,
+                     run=str(folder))
     return {"id": cid, "status": status}
+
+
+# --- the sweep ---------------------------------------------------------------------------
+POLL_S = 1.0  # how often a sweep looks at cases running in another process
+GRACE_S = 5.0  # how long an interrupted sweep waits for its running cases to stop
 
 
 def run_study(study: Study, workers: int = 1, scheduler: str | None = None,
               retry_failed: bool = False, progress: bool = True) -> dict[str, int]:
-    """Run the study's unfinished cases; returns counts by final status."""
-    store = Store(study.store)
-    store.add(study.name, study.ids)
-    store.release_stale()
-    rows = {r["id"]: r for r in store.rows(study.name)}
-    todo = {cid: c for cid, c in study.ids.items()
-            if rows[cid]["status"] not in FINISHED and
-            (retry_failed or rows[cid]["status"] != "failed")}
-    counts = {"skipped-finished": len(study.ids) - len(todo)}
-    if not todo:
-        return counts
+    """Run the study's unfinished cases; returns counts by final status (``skipped-finished``:
+    finished before; ``finished-elsewhere``: finished by another process meanwhile).
+
+    Stale claims (``Store.release_stale``) are released first. A case running in another
+    live process (another sweep on the store) is waited for, and computed here if its claim
+    goes stale, so that when this returns no case of the study is running. An interrupt
+    (KeyboardInterrupt; the CLI turns SIGTERM into one) cancels the queued cases, asks the
+    running ones to stop (they go back to ``pending``; finished ones stay) and re-raises; a
+    second interrupt kills the workers."""
+    ids, store = study.ids, Store(study.store)
+    store.add(study.name, ids)
     root = str(study.store.resolve())
-    bar = _progress(len(todo), progress)
+    counts: dict[str, int] = {}
+    computed: set[str] = set()  # by this sweep (not claimed elsewhere)
+    waited: set[str] = set()  # seen running in another process
+    bar = None
+
+    def record(outcome: dict) -> None:
+        if outcome["status"] in ("skipped", "cancelled"):
+            return
+        computed.add(outcome["id"])
+        counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1
+        bar.update(1)
+        bar.set_postfix(done=sum(counts.get(s, 0) for s in FINISHED),
+                        failed=counts.get("failed", 0))
+
     try:
-        for outcome in _execute(root, todo, workers, scheduler, retry_failed):
-            counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1
-            bar.update(1)
-            bar.set_postfix(done=sum(counts.get(s, 0) for s in FINISHED),
-                            failed=counts.get("failed", 0))
+        while True:
+            store.release_stale()
+            rows = store.statuses(ids)
+            status = {cid: row["status"] for cid, row in rows.items()}
+            if not counts:
+                before = {cid for cid, s in status.items() if s in FINISHED}
+                counts["skipped-finished"] = len(before)
+            todo = {cid: case for cid, case in ids.items() if cid not in computed and
+                    (status[cid] == "pending" or (retry_failed and status[cid] == "failed"))}
+            if todo:
+                if bar is None:
+                    bar = _progress(len(todo), progress)
+                else:
+                    bar.total += len(todo)
+                    bar.refresh()
+                _execute(root, todo, workers, scheduler, retry_failed, record)
+                continue
+            running = [cid for cid, s in status.items() if s == "running"]
+            if not running:
+                break
+            if not waited.issuperset(running):
+                owners = sorted({rows[cid]["owner"] for cid in running})
+                _progress_line(f"waiting for {len(running)} case(s) running in another process "
+                               f"({', '.join(owners)})", bar)
+            waited.update(running)
+            time.sleep(POLL_S)
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
+    known = before | computed
+    elsewhere = sum(s in FINISHED and cid not in known for cid, s in status.items())
+    if elsewhere:
+        counts["finished-elsewhere"] = elsewhere
     return counts
 
 
@@ -188,24 +380,91 @@ def _progress(total: int, enabled: bool):
                 dynamic_ncols=True)
 
 
-def _execute(root: str, todo: dict, workers: int, scheduler: str | None, retry: bool):
+def _progress_line(text: str, bar) -> None:
+    if bar is None:
+        print(text, file=sys.stderr, flush=True)
+    else:
+        bar.write(text, file=sys.stderr)
+
+
+def _execute(root: str, todo: dict, workers: int, scheduler: str | None, retry: bool,
+             record) -> None:
+    """Run ``todo`` (id -> case), calling ``record`` with each outcome as it comes."""
     if scheduler:
-        yield from _execute_dask(root, todo, scheduler, retry)
+        _execute_dask(root, todo, scheduler, retry, record)
         return
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(run_case, root, cid, case, retry) for cid, case in todo.items()]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+    size = min(workers, len(todo))
+    pool = ProcessPoolExecutor(max_workers=size, mp_context=get_context("spawn"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+    items, futures = iter(todo.items()), []
+    try:
+        # the first submits start the workers (spawn): they start ignoring Ctrl-C and SIGTERM
+        # until their initializer sets their handlers
+        with _signals_ignored():
+            futures += [pool.submit(run_case, root, cid, case, retry)
+                        for cid, case in itertools.islice(items, size)]
+        futures += [pool.submit(run_case, root, cid, case, retry) for cid, case in items]
+        for future in as_completed(futures):
+            outcome = future.result()
+            record(outcome)
+            if outcome["status"] == "interrupted":  # a worker was told to stop
+                raise KeyboardInterrupt
+        pool.shutdown(wait=True)
+    except BaseException:
+        _stop_pool(pool, futures)
+        Store(root).release_stale()  # claims of killed workers
+        raise
 
 
-def _execute_dask(root: str, todo: dict, scheduler: str, retry: bool):
+def _stop_pool(pool: ProcessPoolExecutor, futures: list) -> None:
+    """Cancel the queued cases, ask the running ones to stop (SIGINT: IPOPT stops at its next
+    iteration) and wait up to ``GRACE_S`` for them; then, or at a second interrupt, kill the
+    workers."""
+    import signal
+
+    processes = list((pool._processes or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with suppress(OSError):
+            os.kill(process.pid, signal.SIGINT)
+    try:
+        wait([f for f in futures if not f.done()], timeout=GRACE_S)
+        for process in processes:
+            process.join(timeout=1.0)
+    except KeyboardInterrupt:  # a second interrupt: no more waiting
+        pass
+    finally:
+        with _signals_ignored():
+            for process in processes:
+                if process.is_alive():
+                    process.kill()
+            for process in processes:
+                process.join(timeout=5.0)
+
+
+@contextmanager
+def _signals_ignored():
+    """SIGINT and SIGTERM ignored in the body (in the main thread; elsewhere a no-op)."""
+    import signal
+
+    previous = {}
+    try:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            previous[signum] = signal.signal(signum, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _execute_dask(root: str, todo: dict, scheduler: str, retry: bool, record) -> None:
+    """Run ``todo`` on a Dask cluster; an interrupt cancels the cases not started (those
+    running finish and are recorded)."""
     from distributed import Client
     from distributed import as_completed as dask_completed
 
@@ -218,7 +477,8 @@ def _execute_dask(root: str, todo: dict, scheduler: str, retry: bool):
                                  pure=False) for cid, case in todo.items()]
         try:
             for future in dask_completed(futures):
-                yield future.result()
+                record(future.result())
         except BaseException:
-            client.cancel(futures)
+            with _signals_ignored():
+                client.cancel(futures)
             raise

@@ -1,0 +1,129 @@
+"""Cache entries cut short are rebuilt, not loaded (fault 1 of the issue "Users and faults").
+
+A truncated compiled library crashed the process that loaded it (SIGBUS), a cut-short
+simulator source failed with ``KeyError: 'vel'`` and a cut-short model pickle with an
+unpickling error. The loading runs in a subprocess, so a crash fails the test instead of
+killing pytest. One real compile of the smallest model (the bicycle alone, about 20-40 s)
+makes the entries; the rebuild of the
+library after truncation is stood in for by restoring that compile's output (compiling the
+same code again gives the same library), the model and simulator are really rebuilt.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from nohands.files import atomic_write, is_sealed, seal
+
+SCRIPT = """
+import json, os, shutil, sys
+from pathlib import Path
+from nohands.config import ModelSpec
+from nohands.model import build_model
+from nohands.analysis import simulate
+from nohands.ocp import exact
+from nohands.files import seal
+
+good = os.environ.get("GOOD_LIBRARY")
+generated = []
+if good:  # stand-in for recompiling: the library this code compiled to before
+    def _generate(model, method, library, patterns):
+        generated.append(library.name)
+        shutil.copy(Path(good) / library.name, library)
+        shutil.copy(Path(good) / patterns.name, patterns)
+        seal(library, patterns)
+    exact._generate = _generate
+model = build_model(ModelSpec(rider=None))  # the bicycle alone: the smallest model
+namespace = {}
+import numpy as np
+namespace.update(vars(np), numpy=np)
+exec(simulate._code(model), namespace)
+functions = exact.interval_functions(model)
+print(json.dumps({"model_from_cache": bool(getattr(model, "from_cache", False)),
+                  "simulator": all(k in namespace for k in ("dyn", "vel", "acc")),
+                  "compiled": functions.compiled, "generated": generated,
+                  "residual_inputs": functions.residual.n_in()}))
+"""
+
+
+def _load(env: dict) -> dict:
+    result = subprocess.run([sys.executable, "-c", textwrap.dedent(SCRIPT)], env=env,
+                            capture_output=True, text=True, timeout=600)
+    if result.returncode < 0:
+        pytest.fail(f"loading the cache crashed: {signal.Signals(-result.returncode).name}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def _cut(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])  # in place, as a killed writer leaves it
+
+
+def test_cut_short_entries_are_rebuilt(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(cache))
+    monkeypatch.delenv("GOOD_LIBRARY", raising=False)
+    first = _load(dict(os.environ))
+    assert first["compiled"] and first["simulator"]
+    (library,) = (cache / "casadi").glob("*.so")
+    good = tmp_path / "good"
+    good.mkdir()
+    for path in (library, library.with_suffix(".npz")):
+        shutil.copy(path, good / path.name)
+    entries = [library, *(cache / "simulator").glob("*.py"), *(cache / "models").glob("*.pkl")]
+    assert len(entries) == 3
+    for path in entries:
+        _cut(path)
+    second = _load(dict(os.environ, GOOD_LIBRARY=str(good)))
+    assert second["generated"] == [library.name] and second["compiled"]
+    assert not second["model_from_cache"] and second["simulator"]
+    assert second["residual_inputs"] == first["residual_inputs"]
+    third = _load(dict(os.environ))  # the rebuilt entries are sealed and used
+    assert not third["compiled"] and third["model_from_cache"] and third["simulator"]
+
+
+def test_atomic_write_leaves_no_temporary_on_failure(tmp_path, monkeypatch):
+    target = tmp_path / "sub" / "file.bin"
+    atomic_write(target, b"old")
+
+    def fail(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr("nohands.files.os.replace", fail)
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write(target, b"new contents")
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in target.parent.iterdir()] == ["file.bin"]
+    with pytest.raises(TypeError):
+        atomic_write(tmp_path / "bad.bin", 12345)  # a failed write inside the temporary
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
+
+
+def test_seal_detects_truncation_and_a_changed_byte(tmp_path):
+    files = [tmp_path / "a.so", tmp_path / "b.npz"]
+    for path in files:
+        atomic_write(path, bytes(range(256)) * 8)
+    seal(*files)
+    assert is_sealed(*files)
+    assert is_sealed(*files)  # checking does not consume the seal
+    _cut(files[0])
+    assert not is_sealed(*files)
+    assert not any(p.exists() for p in files), "a bad entry is removed with its partners"
+    assert not list(tmp_path.glob("*.sha256"))
+    atomic_write(files[0], b"x" * 100)
+    seal(files[0])
+    data = bytearray(files[0].read_bytes())
+    data[50] ^= 1  # same size, one byte changed
+    files[0].write_bytes(bytes(data))
+    assert not is_sealed(files[0]) and not files[0].exists()
+    atomic_write(files[1], b"unsealed")
+    assert not is_sealed(files[1])  # a file without a seal is not trusted
