@@ -1,4 +1,7 @@
-"""Thesis Fig. 3.11: riding through the crosswind at 12, 18 and 25 km/h, double pendulum on
+"""Riding through the crosswind (thesis Fig. 3.11)
+===============================================
+
+Thesis Fig. 3.11: riding through the crosswind at 12, 18 and 25 km/h, double pendulum on
 a CombiJoint seat (w_t = 100).
 
 Run: ``.venv/bin/python examples/crosswind_fig_3_11.py`` (a few minutes per speed).

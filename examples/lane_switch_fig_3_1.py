@@ -1,4 +1,7 @@
-"""Thesis Fig. 3.1 (part): energy of the double lane switch against speed, single pendulum on
+"""Energy of the double lane switch against speed (thesis Fig. 3.1)
+================================================================
+
+Thesis Fig. 3.1 (part): energy of the double lane switch against speed, single pendulum on
 a pin and on a CombiJoint seat, thesis-2025 profile, RMS 0.10 m.
 
 Run: ``.venv/bin/python examples/lane_switch_fig_3_1.py`` (several minutes per case; the

@@ -1,4 +1,7 @@
-"""Thesis Fig. 3.12: energy of the lane switch at 15 km/h against the steer spring rate,
+"""Energy against the steer spring rate (thesis Fig. 3.12)
+=======================================================
+
+Thesis Fig. 3.12: energy of the lane switch at 15 km/h against the steer spring rate,
 triple pendulum on a CombiJoint seat (RMS 0.20 m), with a quadratic fit and its minimum.
 
 Run: ``.venv/bin/python examples/spring_fig_3_12.py`` (several minutes per spring rate; the

@@ -1,4 +1,7 @@
-"""Thesis Fig. 1.3: eigenvalues of the Browser with a rigid Jason against speed.
+"""Eigenvalues of the Browser and a rigid rider (thesis Fig. 1.3)
+==============================================================
+
+Thesis Fig. 1.3: eigenvalues of the Browser with a rigid Jason against speed.
 
 Run: ``.venv/bin/python examples/stability_fig_1_3.py`` (about 10 s).
 """

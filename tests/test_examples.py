@@ -1,6 +1,7 @@
 """The scripts in examples/ run as a user runs them, each in its own folder (tmp_path), so
-their output (``results/examples/...``) lands there. The stability figure takes seconds and
-runs by default; the optimal-control figures take minutes to hours and are marked slow."""
+their output (``results/examples/...``) lands there. The stability figure (seconds)
+and the gallery's ``plot_*`` examples run by default; the optimal-control figures take minutes
+to hours and are marked slow."""
 from __future__ import annotations
 
 import os
@@ -29,7 +30,8 @@ def run_example(name: str, folder: Path, timeout: float | None = None) -> str:
 
 
 def test_every_example_is_tested():
-    tested = {"stability_fig_1_3.py", *SLOW}
+    tested = {"stability_fig_1_3.py", "plot_benchmark_eigenvalues.py", "plot_parameters.py",
+              *SLOW}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -40,6 +42,20 @@ def test_stability_fig_1_3(tmp_path, data_path):
     assert capsize == pytest.approx(7.70, rel=0.01)
     figure = tmp_path / "results" / "examples" / "fig_1_3.png"
     assert figure.stat().st_size > 10_000
+
+
+def test_plot_benchmark_eigenvalues(tmp_path, data_path):
+    out = run_example("plot_benchmark_eigenvalues.py", tmp_path, timeout=600)
+    weave, capsize = map(float, re.search(r"weave ([\d.]+) m/s, capsize ([\d.]+)", out).groups())
+    assert weave == pytest.approx(4.292, abs=1e-3)      # Meijaard et al. (2007)
+    assert capsize == pytest.approx(6.024, abs=1e-3)
+
+
+def test_plot_parameters(tmp_path, data_path):
+    out = run_example("plot_parameters.py", tmp_path, timeout=600)
+    rows = {line.split()[0] for line in out.splitlines()[1:-1]}
+    assert {"rear_frame", "front_frame", "lower_torso", "upper_torso", "head"} <= rows
+    assert 90 < float(re.search(r"total mass ([\d.]+) kg", out).group(1)) < 115
 
 
 @pytest.mark.slow

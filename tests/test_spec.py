@@ -21,7 +21,7 @@ def _solve_parser() -> argparse.ArgumentParser:
 
 def test_every_solve_flag_is_an_option_and_a_study_key():
     flags = {a.dest for a in _solve_parser()._actions} - {"help", "out", "overwrite", "json",
-                                                          "quiet"}
+                                                          "quiet", "verbose"}
     assert flags == {o.key for o in OPTIONS} == set(CASE_KEYS)
 
 

@@ -22,6 +22,7 @@ from nohands.studies.study import case_id, load_study, make_study, run_study
 GRID = """
 name = "{name}"
 store = "{store}"
+speed_unit = "km/h"
 [grid]
 model = ["single-pin", "single-combi"]
 speed = [12.0, 14.0]

@@ -20,10 +20,10 @@ from nohands.config import (
     MODEL_NAMES,
     PROFILES,
     parse_model,
-    parse_speeds,
 )
 from nohands.errors import InputError, NohandsError
-from nohands.units import to_kmh
+from nohands.progress import cli_logging, get_logger
+from nohands.units import KINDS, parse_quantity, to_kmh, unit_names
 
 __all__ = ["build_parser", "main", "reference"]
 
@@ -39,16 +39,81 @@ def _rider(text: str) -> str | None:
     return None if text.lower() == "none" else text
 
 
-def _speeds(text: str) -> tuple[float, float, int]:
+LOG = get_logger("cli")
+
+
+def _checked_quantity(text: str, kind: str, bare: str | None = None,
+                      key: str | None = None):
+    """``text`` read as ``kind`` (a bare number in ``bare``), within ``LIMITS[key]``."""
+    import math
+
     from nohands.spec import check_limit
 
+    given = parse_quantity(text, kind, bare)
+    if key is not None:
+        what = "the value" if given.unit == KINDS[kind].si or not math.isfinite(
+            given.value) else f"the value ({given})"
+        check_limit(key, given.value, what)
+    return given
+
+
+class _Quantity(argparse.Action):
+    """A flag that takes a quantity with a unit (``14km/h``, ``30deg``; see
+    ``nohands.units``): stores it in SI; a bare number is in ``bare`` (default SI), noted in
+    ``namespace.assumed_units`` when that is not SI."""
+
+    def __init__(self, option_strings, dest, kind: str, bare: str | None = None,
+                 limit: str | None = None, **kwargs) -> None:
+        super().__init__(option_strings, dest, **kwargs)
+        self.kind, self.bare, self.limit = kind, bare, limit
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        try:
+            given = _checked_quantity(values, self.kind, self.bare, self.limit)
+        except InputError as exc:
+            raise argparse.ArgumentError(self, str(exc)) from None
+        setattr(namespace, self.dest, given.value)
+        if given.assumed and given.unit != KINDS[self.kind].si:
+            notes = dict(getattr(namespace, "assumed_units", None) or {})
+            notes[option_string] = given
+            namespace.assumed_units = notes
+
+
+def _bare(kind: str, bare: str | None = None) -> str:
+    """Help text: the units a flag takes and what a bare number is."""
+    return (f"with a unit ({unit_names(kind)}); a bare number is "
+            f"{bare or KINDS[kind].si}")
+
+
+def _speed_range(text: str) -> tuple[float, float, int]:
+    """``START:STOP:COUNT``, speeds with units or bare in m/s; a bare START takes STOP's
+    unit (``5:30km/h:26`` is 5 to 30 km/h)."""
+    from nohands.spec import check_limit
+
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise InputError(f"malformed speed range {text!r}; expected START:STOP:COUNT, "
+                         "e.g. 0:10:101 (m/s) or 0km/h:36km/h:101")
     try:
-        start, stop, count = parse_speeds(text)
-        check_limit("speed", stop, "the last speed")
-        check_limit("speeds", count, "the number of speeds")
+        count = int(parts[2])
+    except ValueError:
+        raise InputError(f"malformed speed range {text!r}: COUNT {parts[2]!r} is not a whole "
+                         "number") from None
+    stop = parse_quantity(parts[1], "speed")
+    start = parse_quantity(parts[0], "speed", None if stop.assumed else stop.unit)
+    check_limit("speed", start.value, "the first speed")
+    check_limit("speed", stop.value, "the last speed")
+    if not (0 <= start.value < stop.value) or count < 2:
+        raise InputError(f"speed range {text!r} needs 0 <= START < STOP and COUNT >= 2")
+    check_limit("speeds", count, "the number of speeds")
+    return start.value, stop.value, count
+
+
+def _speeds(text: str) -> tuple[float, float, int]:
+    try:
+        return _speed_range(text)
     except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
-    return start, stop, count
 
 
 def _limited(key: str, kind: type = float):
@@ -178,16 +243,20 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
     what.add_argument("--task-file", metavar="TOML", help="a task defined in a TOML file; "
                       "--speed/--duration/--nodes/--bound apply to it too")
     timing = solve.add_mutually_exclusive_group()
-    timing.add_argument("--speed", type=float, metavar="KMH",
-                        help="speed [km/h]; the duration is path length / speed")
-    timing.add_argument("--duration", type=float, metavar="S", help="duration [s]")
+    timing.add_argument("--speed", action=_Quantity, kind="speed", bare="km/h", limit="speed",
+                        metavar="SPEED", help="speed, e.g. 14km/h or 3.9m/s; a bare number is "
+                        "km/h (the thesis' speeds); the duration is path length / speed")
+    timing.add_argument("--duration", action=_Quantity, kind="duration", limit="duration",
+                        metavar="T", help=f"duration, e.g. 7.8s, {_bare('duration')}")
     weight = solve.add_mutually_exclusive_group()
-    weight.add_argument("--rms", type=float, metavar="M",
-                        help="calibrate the tracking weight to this thesis RMS [m]")
+    weight.add_argument("--rms", action=_Quantity, kind="length", limit="rms", metavar="RMS",
+                        help="calibrate the tracking weight to this thesis RMS, e.g. 0.10 or "
+                        f"10cm, {_bare('length')}")
     weight.add_argument("--tracking-weight", type=float, metavar="W",
                         help="tracking weight w_t (default: the task's)")
-    solve.add_argument("--spring", type=float, metavar="K",
-                       help=f"steer spring rate [N m/rad], k > 0 restores{_default('spring')}")
+    solve.add_argument("--spring", action=_Quantity, kind="stiffness", limit="spring",
+                       metavar="K", help="steer spring rate, k > 0 restores, "
+                       f"{_bare('stiffness')}{_default('spring')}")
     solve.add_argument("--nodes", type=int, help="collocation nodes (default: 50 per second)")
     solve.add_argument("--guess", choices=GUESSES, help=f"initial guess{_default('guess')}")
     solve.add_argument("--starts", type=int, metavar="K",
@@ -203,11 +272,16 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
     solve.add_argument("--ipopt", action="append", metavar="KEY=VALUE",
                        help="an IPOPT option (repeatable)")
     solve.add_argument("--bound", dest="bounds", action="append", metavar="NAME=LO:HI",
-                       help="override a bound, SI units or degrees with 'deg' (repeatable)")
+                       help="override a variable's bound (repeatable), each end with a unit "
+                       "of the variable's kind, e.g. roll=-30deg:30deg, seat_shift=-5cm:5cm, "
+                       "steer_rate=-90deg/s:90deg/s; a bare number is the variable's SI unit "
+                       "(nohands params lists them)")
     solve.add_argument("--steer-torque", action="store_true", default=None,
                        help="add a hands-on steer torque input")
-    solve.add_argument("--shift-factor", type=float, metavar="C",
-                       help="CombiJoint lean per slide [rad/m] (default: 6.98; see fit-seat)")
+    solve.add_argument("--shift-factor", action=_Quantity, kind="lean per slide",
+                       limit="shift_factor", metavar="C",
+                       help="CombiJoint lean per slide, e.g. 6.98 or 4deg/cm, "
+                       f"{_bare('lean per slide')} (default: 6.98 rad/m; see fit-seat)")
 
 
 def _add_study_commands(sub) -> None:
@@ -219,7 +293,7 @@ def _add_study_commands(sub) -> None:
     sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
                        help="run on this Dask scheduler's workers instead")
     sweep.add_argument("--retry-failed", action="store_true", help="retry failed cases")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_verbosity(sweep, "no progress bar, warnings and errors only")
 
     results = sub.add_parser("results", help="list and export stored cases")
     results.add_argument("study", nargs="?", default="results", metavar="STUDY",
@@ -234,6 +308,7 @@ def _add_study_commands(sub) -> None:
                         type=_output_file((".parquet", ".pq"), "--parquet"),
                         help="write the table as Parquet")
     results.add_argument("--json", action="store_true", help="print JSON lines")
+    _add_verbosity(results)
 
     from nohands.studies.reproduce import TARGETS
 
@@ -248,7 +323,7 @@ def _add_study_commands(sub) -> None:
     repro.add_argument("--starts", type=_limited("starts", int), default=3,
                        help="initial guesses per case (default: 3)")
     repro.add_argument("--out", default="results/reproduce", help="output folder")
-    repro.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_verbosity(repro, "no progress bar, warnings and errors only")
 
     anim = sub.add_parser("animate", help="3D animation and time-lapse of a stored run")
     anim.add_argument("run", metavar="RUN", help="a run folder")
@@ -259,6 +334,10 @@ def _add_study_commands(sub) -> None:
     anim.add_argument("--time-lapse", metavar="FILE",
                       type=_output_file(IMAGE_SUFFIXES, "--time-lapse"),
                       help="also write a time-lapse image (default: RUN/time_lapse.png)")
+    anim.add_argument("--html", metavar="FILE.html", type=_output_file((".html",), "--html"),
+                      help="also write an interactive 3D scene with a time slider, one "
+                      "self-contained HTML file to open in a browser (no network needed)")
+    _add_verbosity(anim)
 
     fit = sub.add_parser("fit-seat", help="fit the CombiJoint factor from hip markers")
     fit.add_argument("markers", metavar="MARKERS.csv",
@@ -282,6 +361,7 @@ def _add_study_commands(sub) -> None:
                      help="where the recording's Y axis points for the rider (default: left)")
     fit.add_argument("--plot", metavar="FILE", help="write thesis Fig. 1.7 and the fit")
     fit.add_argument("--json", action="store_true", help="print JSON")
+    _add_verbosity(fit)
 
 
 def _frame_range(text: str) -> tuple[int, int]:
@@ -292,34 +372,62 @@ def _frame_range(text: str) -> tuple[int, int]:
     return start, stop
 
 
+def _add_verbosity(parser: argparse.ArgumentParser, quiet: str = "warnings and errors only"
+                   ) -> None:
+    """-v/--verbose and -q/--quiet: how much progress goes to stderr (INFO by default)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("-v", "--verbose", action="store_true",
+                       help="more progress on stderr (every IPOPT iteration, details)")
+    group.add_argument("-q", "--quiet", action="store_true", help=f"less: {quiet}")
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("nohands")
+    except PackageNotFoundError:  # pragma: no cover - a source tree that is not installed
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``nohands`` command."""
     parser = _Parser(prog="nohands", description="Dynamics and optimal control of riding a "
-                     "bicycle without hands.")
+                     "bicycle without hands. Quantities take units (14km/h, 3.9m/s, 30deg, "
+                     "7.8s, 10cm); each flag's help says what a bare number is.")
+    parser.add_argument("--version", action="version", version=f"nohands {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     setup = sub.add_parser("setup", help="fetch the BicycleParameters data tree, check IPOPT")
     setup.add_argument("--force", action="store_true", help="download the data again")
+    _add_verbosity(setup)
 
     params = sub.add_parser("params", help="print every body's mass, mass centre and inertia")
     _add_subject(params, DEFAULT_MODEL)
+    _add_verbosity(params)
 
     stab = sub.add_parser("stability", help="eigenvalues against speed, weave/capsize speeds")
     _add_subject(stab, "rigid")
-    stab.add_argument("--speeds", default="0:10:101", type=_speeds,
-                      help="START:STOP:COUNT in m/s (default: 0:10:101)")
-    stab.add_argument("--spring", type=_limited("spring"), default=0.0,
-                      help="steer spring rate k [N m/rad] (default: 0)")
+    stab.add_argument("--speeds", default=(0.0, 10.0, 101), type=_speeds,
+                      metavar="START:STOP:COUNT",
+                      help="speeds, each with a unit (km/h or m/s), e.g. 0km/h:36km/h:101; "
+                      "bare numbers are m/s, a bare START takes STOP's unit (default: "
+                      "0:10:101)")
+    stab.add_argument("--spring", action=_Quantity, kind="stiffness", limit="spring",
+                      default=0.0, metavar="K",
+                      help=f"steer spring rate k, {_bare('stiffness')} (default: 0)")
     stab.add_argument("--plot", metavar="FILE", type=_output_file(IMAGE_SUFFIXES, "--plot"),
                       help="write a stability plot (PNG, PDF, SVG)")
+    _add_verbosity(stab)
 
     solve = sub.add_parser("solve", help="solve a hands-free optimal-control task")
     _add_solve_options(solve)
     solve.add_argument("--out", metavar="DIR", help="run folder (default: results/<run>)")
     solve.add_argument("--overwrite", action="store_true",
                        help="replace the run already in the run folder (its files are removed)")
-    solve.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    solve.add_argument("--quiet", action="store_true", help="no progress output")
+    solve.add_argument("--json", action="store_true", help="print JSON instead of a table "
+                       "(progress on stderr only with -v)")
+    _add_verbosity(solve, "no progress output, warnings and errors only")
 
     _add_study_commands(sub)
     return parser
@@ -392,7 +500,10 @@ def _cmd_params(args) -> int:
             neck_axis_tilt=rider.neck_axis_tilt, shift_factor=rider.shift_factor,
             torque_gain=rider.torque_gain)
     if args.json:
-        print(json.dumps(record, indent=2))
+        from nohands.studies.results import SCHEMAS, to_json
+
+        inputs = {k: record[k] for k in ("model", "bicycle", "rider", "profile")}
+        print(to_json({"schema": SCHEMAS["params"], "inputs": inputs, **record}, indent=2))
         return 0
     _print_params(par, record, variables)
     return 0
@@ -445,7 +556,13 @@ def _cmd_stability(args) -> int:
 
         plot_stability(result, args.plot)
     if args.json:
-        print(json.dumps(result.to_dict()))
+        from nohands.studies.results import SCHEMAS, to_json
+
+        lab = result.labels
+        inputs = {"model": lab["model"], "bicycle": lab["bicycle"], "rider": lab["rider"],
+                  "profile": lab["profile"], "spring": lab["steer_stiffness"],
+                  "speeds": {"start": start, "stop": stop, "count": count}}
+        print(to_json({"schema": SCHEMAS["stability"], "inputs": inputs, **result.to_dict()}))
         return 0
     lab = result.labels
 
@@ -471,25 +588,38 @@ def _cmd_stability(args) -> int:
     return 0
 
 
-def _number(text: str) -> float:
-    text = text.strip()
-    if text.endswith("deg"):
-        return float(np.deg2rad(float(text[:-3])))
-    return float(text)
+def _bound_units() -> dict[str, str]:
+    """Variable name -> its unit, for every variable a component declares."""
+    from nohands.model.assembly import declared_variables
+
+    return {v.name: v.unit for v in declared_variables()}
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
-    bounds = {}
+    """``NAME=LO:HI`` items in SI: each end with a unit of the variable's kind (bare: the
+    variable's SI unit; a name no component declares takes whatever its units say)."""
+    import math
+
+    from nohands.units import kind_of_unit
+
+    units, bounds = _bound_units(), {}
     for item in items:
-        name, _, pair = item.partition("=")
-        low, _, high = pair.partition(":")
-        try:
-            bounds[name.strip()] = (_number(low), _number(high))
-        except ValueError:
+        name, sep, pair = item.partition("=")
+        low, colon, high = pair.partition(":")
+        name = name.strip()
+        if not sep or not colon or not name:
             raise InputError(f"malformed bound {item!r}; expected NAME=LO:HI, e.g. "
-                             "roll=-30deg:30deg") from None
-        if bounds[name.strip()][0] > bounds[name.strip()][1]:
+                             "roll=-30deg:30deg")
+        kind = kind_of_unit(units.get(name, ""))
+        try:
+            ends = tuple(parse_quantity(end, kind).value for end in (low, high))
+        except InputError as exc:
+            raise InputError(f"bound {item!r}: {exc}") from None
+        if not all(math.isfinite(v) for v in ends):
+            raise InputError(f"bound {item!r}: both ends must be finite numbers")
+        if ends[0] > ends[1]:
             raise InputError(f"infeasible bound {item!r}: lower above upper")
+        bounds[name] = ends
     return bounds
 
 
@@ -511,13 +641,11 @@ def _ipopt_options(items: list[str]) -> tuple[tuple[str, object], ...]:
 
 
 def solve_options(args) -> dict:
-    """The ``nohands.spec`` options of the solve flags (SI: --speed converted from km/h)."""
+    """The ``nohands.spec`` options of the solve flags (SI: the flags' actions converted
+    their units)."""
     from nohands.spec import OPTIONS
-    from nohands.units import kmh
 
     options = {o.key: getattr(args, o.key) for o in OPTIONS if getattr(args, o.key) is not None}
-    if args.speed is not None:
-        options["speed"] = kmh(args.speed)
     if args.bounds:
         options["bounds"] = {name: list(pair) for name, pair in _bounds(args.bounds).items()}
     if args.ipopt:
@@ -546,14 +674,28 @@ def _check_quiet_ipopt(options: dict) -> None:
 
 
 def _run_folder(spec, args) -> str:
-    """results/<model>_<task>_<speed or duration>_<profile>[_k<spring>]."""
-    label = f"{args.speed:g}kmh" if args.speed is not None else f"{spec.task.duration:g}s"
-    spring = spec.subject.steer_stiffness
-    return (f"results/{spec.model.name}_{spec.task.name}_{label}_{spec.subject.profile}"
-            f"{f'_k{spring:g}' if spring else ''}")
+    """results/<model>_<task>_<speed or duration>_<profile>_k<spring>[_n<nodes>]_<rms<m> or
+    w<tracking weight>>_<hash>: the options that change the answer by name, and a short
+    content hash of the whole RunSpec, so two different runs never share a default folder."""
+    import hashlib
+
+    from nohands.ocp.tasks import NODES_PER_SECOND
+
+    label = f"{to_kmh(args.speed):g}kmh" if args.speed is not None else \
+        f"{spec.task.duration:g}s"
+    task, objective = spec.task, spec.objective
+    nodes = "" if task.nodes == round(NODES_PER_SECOND * task.duration) else f"_n{task.nodes}"
+    weight = (f"rms{objective.target_rms:g}" if objective.target_rms is not None else
+              f"w{objective.weight_map.get('tracking', task.tracking_weight):g}")
+    content = {k: v for k, v in spec.to_dict().items() if k != "options"}
+    digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode())
+    return (f"results/{spec.model.name}_{task.name}_{label}_{spec.subject.profile}"
+            f"_k{spec.subject.steer_stiffness:g}{nodes}_{weight}_{digest.hexdigest()[:8]}")
 
 
 def _cmd_solve(args) -> int:
+    import time
+
     from nohands.ocp import Reporter, solve
     from nohands.ocp.calibrate import RMS_TOLERANCE
     from nohands.plots import plot_run
@@ -565,13 +707,21 @@ def _cmd_solve(args) -> int:
     spec = run_spec(options)
     folder = Path(args.out or _run_folder(spec, args))
     _prepare_run_folder(folder, args.overwrite)
-    result = solve(spec, reporter=Reporter(quiet=args.quiet or args.json))
+    for flag, given in (getattr(args, "assumed_units", None) or {}).items():
+        LOG.info(f"{flag} {given.number:g}: no unit given, taken as {given}")
+    result = solve(spec, reporter=Reporter())
     _clear_run_folder(folder)
     folder = result.save(folder)
+    LOG.info(f"figures: drawing them into {folder}")
+    mark = time.perf_counter()
     plot_run(result, folder)
+    LOG.info(f"figures: {time.perf_counter() - mark:.1f} s")
     summary, outcome = result.summary(), result.outcome
     if args.json:
-        print(json.dumps({**summary, "out": str(folder)}))
+        from nohands.studies.results import SCHEMAS, run_inputs, to_json
+
+        print(to_json({"schema": SCHEMAS["solve"], "inputs": run_inputs(spec), **summary,
+                       "out": str(folder)}))
     else:
         _print_solution(result, folder)
     if outcome.interrupted:
@@ -646,8 +796,7 @@ def _cmd_sweep(args) -> int:
     from nohands.studies.study import load_study, run_study
 
     study = load_study(args.study)
-    print(f"study {study.name}: {len(study.cases)} cases, store {study.store}",
-          file=sys.stderr)
+    LOG.info(f"study {study.name}: {len(study.cases)} cases, store {study.store}")
     try:
         counts = run_study(study, workers=args.workers, scheduler=args.scheduler,
                            retry_failed=args.retry_failed, progress=not args.quiet)
@@ -659,14 +808,38 @@ def _cmd_sweep(args) -> int:
         print(f"nohands: interrupted; {done} of {len(study.cases)} cases are finished (kept in "
               f"{study.store}); run the sweep again to compute the rest", file=sys.stderr)
         return 130
-    print(", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
-    return 1 if counts.get("failed") or counts.get("interrupted") else 0
+    from nohands.studies.results import SWEEP_COLUMNS, print_table, problems, study_rows
+
+    rows = study_rows(study)
+    print_table(rows, SWEEP_COLUMNS)
+    print("this sweep: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    trouble = problems(rows)
+    if trouble or counts.get("failed") or counts.get("interrupted"):
+        print(f"nohands: error: {trouble or 'cases were interrupted'}; see nohands results "
+              f"{args.study}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _cmd_results(args) -> int:
-    from nohands.studies.results import export_table, load_rows, print_table
+    from nohands.studies.results import (
+        SCHEMAS,
+        export_table,
+        find_stores,
+        load_rows,
+        print_catalogue,
+        print_table,
+        to_json,
+    )
 
+    stores = find_stores(args.study)
+    if stores is not None and not (args.where or args.csv or args.parquet or args.json):
+        print_catalogue(args.study, stores)
+        return 0
     rows = load_rows(args.study, args.where)
+    if stores is not None and not args.json:
+        print(f"{len(rows)} cases of {len(stores)} result stores under {args.study}",
+              file=sys.stderr)
     if args.csv or args.parquet:
         if args.parquet and not rows:
             raise InputError("no cases to write (Parquet needs at least one row)")
@@ -674,7 +847,7 @@ def _cmd_results(args) -> int:
         print(f"{len(rows)} cases written to {path}")
     elif args.json:
         for row in rows:
-            print(json.dumps(row))
+            print(to_json({"schema": SCHEMAS["results"], **row}))
     else:
         print_table(rows)
     return 0
@@ -699,19 +872,24 @@ def _cmd_reproduce(args) -> int:
 def _cmd_animate(args) -> int:
     from pathlib import Path
 
-    from nohands.animate import animate, time_lapse
+    from nohands.animate import Scene, animate, interactive, time_lapse
     from nohands.ocp.solution import Solution
 
     run = Solution.load(args.run)
     out = Path(args.out) if args.out else Path(args.run) / "animation.gif"
     lapse = Path(args.time_lapse) if args.time_lapse else Path(args.run) / "time_lapse.png"
-    for path in (out, lapse):
-        _writable(path, "the animation" if path == out else "the time-lapse")
+    html = Path(args.html) if args.html else None
+    for path, what in ((out, "the animation"), (lapse, "the time-lapse"), (html, "the scene")):
+        if path is None:
+            continue
+        _writable(path, what)
         if path.is_dir():
             raise InputError(f"{path} is a folder; give a file name")
-    out = animate(run, out, fps=args.fps)
-    lapse = time_lapse(run, lapse)
-    print(f"{out}\n{lapse}")
+    scene = Scene(run.from_start())
+    written = [animate(scene, out, fps=args.fps), time_lapse(scene, lapse)]
+    if html is not None:
+        written.append(interactive(scene, html))
+    print("\n".join(map(str, written)))
     return 0
 
 
@@ -735,7 +913,14 @@ def _cmd_fit_seat(args) -> int:
     result = fit_seat(markers)
     plot = plot_seat(markers, result, args.plot) if args.plot else None
     if args.json:
-        print(json.dumps(result.to_dict() | ({"plot": str(plot)} if plot else {})))
+        from nohands.studies.results import SCHEMAS, to_json
+
+        inputs = {"markers": args.markers, "z": args.z, "frames": args.frames,
+                  "units": args.units, "y_axis": args.y_axis} | ({
+                      "marker_numbers": list(args.marker_numbers), "reference": args.reference,
+                      "column_base": args.column_base} if args.z else {})
+        print(to_json({"schema": SCHEMAS["fit-seat"], "inputs": inputs, **result.to_dict()}
+                      | ({"plot": str(plot)} if plot else {})))
         return 0
     block = ("" if np.isnan(result.block_error) else
              f" (block {result.block_error:.3f}, ordinary {result.standard_error:.3f})")
@@ -757,13 +942,27 @@ COMMANDS = {"setup": _cmd_setup, "params": _cmd_params, "stability": _cmd_stabil
             "reproduce": _cmd_reproduce, "animate": _cmd_animate, "fit-seat": _cmd_fit_seat}
 
 
+def _level(args) -> int:
+    """The stderr logging level of a command: INFO, WARNING with -q (and for solve --json,
+    whose progress would mix with its output in a terminal), DEBUG with -v."""
+    import logging
+
+    if getattr(args, "verbose", False):
+        return logging.DEBUG
+    if getattr(args, "quiet", False) or (args.command == "solve" and args.json):
+        return logging.WARNING
+    return logging.INFO
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status. SIGTERM is handled as Ctrl-C (exit
-    status 130; a solve stops IPOPT and saves the run reached, a sweep stops its cases)."""
+    status 130; a solve stops IPOPT and saves the run reached, a sweep stops its cases).
+    Progress (the ``nohands`` logger) goes to stderr: INFO, WARNING with -q, DEBUG with -v."""
     previous = _terminate_as_interrupt()
     try:
         args = build_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        with cli_logging(_level(args)):
+            return COMMANDS[args.command](args)
     except NohandsError as exc:
         if os.environ.get("NOHANDS_DEBUG"):
             raise

@@ -3,12 +3,14 @@
 The data tree is the ``data/`` folder of the bicycleparameters source distribution on the
 package index: the installed wheel carries only bicycle benchmark files, not the riders.
 ``fetch_data`` downloads that sdist with pip, checks its hash and extracts the folder into the
-cache. ``NOHANDS_DATA_DIR`` points nohands at another tree; ``NOHANDS_CACHE_DIR`` moves the
-whole cache (data, built models, compiled problems).
+cache; ``require_data`` does so on first use (``nohands setup`` is the explicit step).
+``NOHANDS_DATA_DIR`` points nohands at another tree (never fetched into); ``NOHANDS_CACHE_DIR``
+moves the whole cache (data, built models, compiled problems).
 """
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -26,6 +28,8 @@ __all__ = ["SDIST", "cache_dir", "data_dir", "fetch_data", "require_data"]
 SDIST = "bicycleparameters==1.5.2"
 SDIST_FILE = "bicycleparameters-1.5.2.tar.gz"
 SDIST_SHA256 = "2e7de9faa67a6ee3c7c5afe599a442d512552bcfefe6e497689004eaa3200736"
+
+_log = logging.getLogger(__name__)
 
 
 def cache_dir(*parts: str) -> Path:
@@ -45,13 +49,26 @@ def data_dir() -> Path:
 
 
 def require_data() -> Path:
-    """The data tree, or an InputError saying how to get it."""
+    """The data tree, fetched into the cache on first use (a log line says so).
+
+    A missing ``NOHANDS_DATA_DIR`` tree is an InputError (it is never fetched into); a failed
+    download is a NohandsError that says how to fetch the tree by hand.
+    """
     path = data_dir()
-    if not (path / "bicycles").is_dir():
-        hint = ("check NOHANDS_DATA_DIR" if os.environ.get("NOHANDS_DATA_DIR")
-                else "run `nohands setup` (or scripts/bootstrap) to fetch it")
-        raise InputError(f"BicycleParameters data tree not found at {path}: {hint}")
-    return path
+    if os.environ.get("NOHANDS_DATA_DIR"):
+        if not (path / "bicycles").is_dir():
+            raise InputError(
+                f"BicycleParameters data tree not found at {path}: check NOHANDS_DATA_DIR")
+        return path
+    if (path / "bicycles").is_dir() and (path / "riders").is_dir():
+        return path
+    _log.warning("nohands: fetching the BicycleParameters data tree into %s (first use)", path)
+    try:
+        return fetch_data()
+    except NohandsError as error:
+        raise NohandsError(f"BicycleParameters data tree not found at {path} and fetching it "
+                           f"failed ({error}); run `nohands setup` when online, or set "
+                           "NOHANDS_DATA_DIR to a copy of the tree") from error
 
 
 def fetch_data(force: bool = False) -> Path:
@@ -77,6 +94,8 @@ def fetch_data(force: bool = False) -> Path:
             members = [m for m in tar.getmembers() if m.name.startswith(prefix)]
             tar.extractall(tmp, members=members, filter="data")
         staged = Path(tmp, prefix)
+        if (target / "riders").is_dir() and not force:  # another process fetched it meanwhile
+            return target
         if target.exists():
             shutil.rmtree(target)
         target.parent.mkdir(parents=True, exist_ok=True)

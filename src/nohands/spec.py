@@ -5,8 +5,9 @@ flags, the keys of a study case and the keyword arguments of ``nohands.solve`` a
 entries, with one default each. ``run_spec(options)`` validates a mapping of them once and
 resolves it into a ``RunSpec`` (model, subject, task, objective, solver), a frozen dataclass
 tree that the stored record keeps (``RunSpec.to_dict``) and from which any stored run is
-re-run exactly (``RunSpec.from_dict``). Options are SI (speed in m/s): the command line and
-study files convert their km/h at their edge. See docs/tasks.md and docs/guide.md.
+re-run exactly (``RunSpec.from_dict``). Options are SI (speed in m/s): the command line reads
+units at its edge (``nohands.units``), study files give SI numbers or strings with units. See
+docs/tasks.md and docs/guide.md ("Units").
 """
 from __future__ import annotations
 

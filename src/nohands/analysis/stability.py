@@ -22,7 +22,8 @@ from scipy.optimize import brentq, linear_sum_assignment
 from nohands.analysis.configuration import Constraints, complex_jacobian
 from nohands.errors import InputError
 
-__all__ = ["Linearization", "StabilityResult", "eigenvalues_vs_speed", "stability"]
+__all__ = ["OSCILLATORY", "Linearization", "StabilityResult", "eigenvalues_vs_speed",
+           "name_modes", "stability"]
 
 class Linearization:
     """State matrices ``A(v)`` of a model about upright rolling, for given parameter values.
@@ -131,15 +132,90 @@ class StabilityResult:
             "weave_speed": self.weave_speed,
             "capsize_speed": self.capsize_speed,
             "stable_speeds": [list(band) for band in self.stable_speeds],
+            "modes": {name: list(columns) for name, columns in self.modes.items()},
         }
+
+    @property
+    def modes(self) -> dict[str, tuple[int, ...]]:
+        """The named modes as columns of ``eigenvalues`` (tracked across speeds, so through
+        coalescence points): ``weave`` (the oscillatory pair that becomes stable at the weave
+        speed, and the two real roots it is born from), ``capsize`` (the real mode crossing
+        zero at the capsize speed), ``caster`` (the most negative real mode). See
+        docs/guide.md ("Figures")."""
+        return name_modes(self.speeds, self.eigenvalues, self.weave_speed, self.capsize_speed)
+
+    def mode_values(self, name: str) -> np.ndarray:
+        """The eigenvalues of mode ``name`` at each speed, (n_speeds, columns)."""
+        modes = self.modes
+        if name not in modes:
+            raise InputError(f"no {name} mode here; named modes: {', '.join(modes) or 'none'}")
+        return self.eigenvalues[:, list(modes[name])]
+
+    def plot(self, ax=None):
+        """Eigenvalues against speed with the modes named (``nohands.plots.plot_eigenvalues``);
+        returns the matplotlib axes."""
+        from nohands.plots import plot_eigenvalues
+
+        return plot_eigenvalues(self, ax=ax)
+
+
+OSCILLATORY = 1e-9  # |imaginary part| [1/s] above which an eigenvalue is oscillatory
+
+
+def _interval(speeds: np.ndarray, speed: float) -> int:
+    """Index k of the speed interval [speeds[k], speeds[k + 1]] holding ``speed``."""
+    return int(np.clip(np.searchsorted(speeds, speed) - 1, 0, len(speeds) - 2))
+
+
+def name_modes(speeds, values, weave_speed: float | None, capsize_speed: float | None
+               ) -> dict[str, tuple[int, ...]]:
+    """Columns of the tracked eigenvalues ``values`` (n_speeds, n) that are the weave,
+    capsize and caster modes (see ``StabilityResult.modes``); a mode not found is left out."""
+    speeds, values = np.asarray(speeds, float), np.asarray(values)
+    n, named = values.shape[1], {}
+
+    def crossing(speed, oscillatory):
+        k = _interval(speeds, speed)
+        a, b = values[k], values[k + 1]
+        kind = (np.abs(a.imag) > OSCILLATORY) & (np.abs(b.imag) > OSCILLATORY)
+        if not oscillatory:
+            kind = ~kind
+        found = [j for j in range(n) if kind[j] and np.sign(a[j].real) != np.sign(b[j].real)
+                 and (b[j].real < 0) == oscillatory and not any(j in c for c in named.values())]
+        return min(found, key=lambda j: abs(a[j].real) + abs(b[j].real), default=None), k
+
+    if weave_speed is not None:
+        j, k = crossing(weave_speed, True)
+        if j is not None:
+            partner = [i for i in range(n) if i != j]
+            mate = min(partner, key=lambda i: abs(values[k + 1, i] - np.conj(values[k + 1, j])))
+            named["weave"] = (j, mate)
+    if capsize_speed is not None:
+        j, _ = crossing(capsize_speed, False)
+        if j is not None:
+            named["capsize"] = (j,)
+    rest = [j for j in range(n) if not any(j in c for c in named.values())
+            and abs(values[-1, j].imag) <= OSCILLATORY]
+    if rest:
+        named["caster"] = (min(rest, key=lambda j: values[-1, j].real),)
+    return named
 
 
 def _track(rows: list[np.ndarray]) -> np.ndarray:
-    """Order each row's eigenvalues to continue the previous row's (assignment by distance)."""
+    """Order each row's eigenvalues to continue the previous rows' (assignment by distance to
+    the linear extrapolation of the last two rows, so real roots that cross keep their
+    identity; at a coalescence the two merging roots become the complex pair)."""
     tracked = [np.asarray(rows[0])]
     for row in rows[1:]:
         prev = tracked[-1]
-        cost = np.abs(prev[:, None] - np.asarray(row)[None, :])
+        if len(tracked) > 1:
+            predicted = 2 * prev - tracked[-2]
+            # a pair just born from a coalescence: predict from its last point only
+            born = (np.abs(tracked[-2].imag) < 1e-9) != (np.abs(prev.imag) < 1e-9)
+            predicted = np.where(born, prev, predicted)
+        else:
+            predicted = prev
+        cost = np.abs(predicted[:, None] - np.asarray(row)[None, :])
         _, cols = linear_sum_assignment(cost)
         tracked.append(np.asarray(row)[cols])
     return np.array(tracked)
@@ -197,12 +273,15 @@ def stability(model: str = "rigid", bicycle: str = "Browser", rider: str | None 
     from nohands.config import ModelSpec, parse_model
     from nohands.model.build import build_model
     from nohands.parameters import load_parameters
+    from nohands.progress import EOM_FIRST_BUILD, get_logger, model_cached
 
     if rider is None and model != "rigid":
         raise InputError(f"model {model!r} needs a rider; use --model rigid with --rider none")
     spec = ModelSpec(rider=None if rider is None else parse_model(model))
     parameters = load_parameters(bicycle, rider, profile, spec.rider).with_steer_spring(
         steer_stiffness, steer_damping)
+    if not model_cached(spec):  # progress (the nohands logger; quiet unless configured)
+        get_logger("stability").info(EOM_FIRST_BUILD)
     built = build_model(spec)
     linearization = Linearization(built, built.values(parameters),
                                   parameters.benchmark["lam"])

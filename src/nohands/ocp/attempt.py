@@ -99,7 +99,8 @@ def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
     problem.iterations = 0
     nlp = problem.nlp
     nlp.add_option("hessian_approximation", hessian)
-    nlp.add_option("max_iter", _iteration_limit(problem, hessian, warm is not None))
+    problem.iteration_limit = _iteration_limit(problem, hessian, warm is not None)  # reported
+    nlp.add_option("max_iter", problem.iteration_limit)
     nlp.add_option("warm_start_init_point", "yes" if warm else "no")
     nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
     for key, value in problem.solver.options:  # options the user gave win over the above

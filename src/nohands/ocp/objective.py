@@ -133,7 +133,7 @@ class TorqueRate(IntervalTerm):
 class SmoothedWork(NodeTerm):
     """Smoothed absolute power ``sum_i sqrt((r_i omega_i)^2 + epsilon^2)``, ``rates`` mapping
     each input to the speed it works on (e.g. ``steer_torque`` to ``steer_rate``); ``h``
-    times it approximates the mechanical work |r omega| dt (plus ``h epsilon`` per pair)."""
+    times it approximates the mechanical work ``|r omega| dt`` (plus ``h epsilon`` per pair)."""
 
     def __init__(self, rates: Mapping[str, str], epsilon: float = 1e-2,
                  name: str = "work") -> None:

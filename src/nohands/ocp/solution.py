@@ -109,6 +109,17 @@ class Solution:
         return dataclasses.replace(self, times=self.times[k:], states=self.states[k:],
                                    inputs=self.inputs[k:], known=self.known[k:])
 
+    def plot(self, kind: str = "path", ax=None):
+        """Draw one figure of the run into ``ax`` (made if None) and return it: ``kind`` is
+        path, bicycle, rider, inputs, energy or wind (``nohands.plots``; docs/guide.md)."""
+        from nohands.plots import FIGURES
+
+        if kind not in FIGURES:
+            raise InputError(f"unknown figure {kind!r}; choose one of {', '.join(FIGURES)}")
+        if self.spec is None:
+            raise InputError("this run has no run specification, which its figures need")
+        return FIGURES[kind](self, ax=ax)
+
     def summary(self) -> dict:
         """The headline numbers (see ``SUMMARY_KEYS``)."""
         flat = {**dataclasses.asdict(self.outcome), **self.metrics, **self.timings}
@@ -123,6 +134,66 @@ class Solution:
                 "verification": self.verification, "timings": self.timings,
                 "starts": list(self.starts), "calibration": list(self.calibration),
                 "versions": self.versions}
+
+    def _columns(self) -> list[tuple[str, str, np.ndarray, str, str]]:
+        """``(name, kind, values, unit, description)`` of every state, input and known
+        trajectory, units and descriptions from the model's variable table."""
+        table = {}
+        if self.spec is not None:
+            from nohands.model.assembly import describe
+
+            table = {v.name: v for v in describe(self.spec.model)}
+        columns = []
+        for kind, names, data in (("state", self.state_names, self.states),
+                                  ("input", self.input_names, self.inputs),
+                                  ("known", self.known_names, self.known)):
+            for i, name in enumerate(names):
+                v = table.get(name)
+                columns.append((name, v.kind if v else kind, data[:, i],
+                                v.unit if v else "", v.description if v else ""))
+        return columns
+
+    def to_dataframe(self):
+        """The run as a pandas DataFrame: index ``time`` [s], one column per state, input and
+        known trajectory; ``attrs["units"]`` maps each name to its unit (``attrs
+        ["descriptions"]`` to its description). See docs/guide.md ("Machine-readable
+        output")."""
+        import pandas as pd
+
+        columns = self._columns()
+        frame = pd.DataFrame({name: values for name, _, values, _, _ in columns},
+                             index=pd.Index(np.asarray(self.times, dtype=float), name="time"))
+        frame.attrs["units"] = {"time": "s", **{c[0]: c[3] for c in columns}}
+        frame.attrs["descriptions"] = {"time": "time", **{c[0]: c[4] for c in columns}}
+        return frame
+
+    def to_xarray(self):
+        """The run as an xarray Dataset: coordinate ``time`` [s], one data variable per state,
+        input and known trajectory (``attrs``: units, description, kind), global attributes
+        from the spec (``nohands.studies.results.run_inputs``, the whole spec as JSON) and the
+        outcome; ``None`` and booleans are left out or stored as 0/1, as netCDF needs."""
+        import xarray as xr
+
+        def plain(value):
+            if isinstance(value, bool):
+                return int(value)
+            if isinstance(value, (dict, list, tuple)):
+                return json.dumps(value, default=_json_default)
+            return value
+
+        attrs: dict = {"created": self.created}
+        if self.spec is not None:
+            from nohands.studies.results import run_inputs
+
+            attrs.update(run_inputs(self.spec))
+            attrs["spec"] = json.dumps(self.spec.to_dict(), default=_json_default)
+        if self.outcome is not None:
+            attrs.update(dataclasses.asdict(self.outcome))
+        attrs = {k: plain(v) for k, v in attrs.items() if v is not None}
+        variables = {name: ("time", values, {"units": unit, "description": text, "kind": kind})
+                     for name, kind, values, unit, text in self._columns()}
+        return xr.Dataset(variables, coords={"time": ("time", np.asarray(self.times, float), {
+            "units": "s", "description": "time"})}, attrs=attrs)
 
     def save(self, folder: str | Path) -> Path:
         """Write the run folder (arrays first, then the record)."""

@@ -23,7 +23,7 @@ from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.solution import Outcome, Solution
 from nohands.ocp.starts import best_attempt, describe, distinct_optima, solve_starts
 from nohands.ocp.verify import verify
-from nohands.progress import Reporter
+from nohands.progress import EOM_FIRST_BUILD, Reporter, model_cached
 from nohands.spec import RunSpec, run_spec
 
 __all__ = ["Reporter", "solve"]
@@ -78,9 +78,14 @@ class _Run:
             parameters = parameters.with_rider(shift_factor=subject.shift_factor)
         self.parameters = parameters
         self.timings["parameters_s"] = time.perf_counter() - mark
+        given = dict(spec.options).get("speed")
+        speed = f" at {given:.4g} m/s ({given * 3.6:.4g} km/h)" if isinstance(
+            given, (int, float)) else ""
         self.reporter.stage(f"model {spec.model.name} ({subject.profile}), task "
-                            f"{spec.task.name}: {spec.task.duration:.3g} s, "
-                            f"{spec.task.nodes} nodes")
+                            f"{spec.task.name}{speed}: {spec.task.duration:.3g} s of riding, "
+                            f"{spec.task.nodes} nodes, {solver.backend} backend")
+        if not model_cached(spec.model):
+            self.reporter.stage(f"  {EOM_FIRST_BUILD}")
         mark = time.perf_counter()
         self.model = build_model(spec.model)
         self.timings.update(model_build_s=time.perf_counter() - mark,
@@ -88,10 +93,13 @@ class _Run:
         self.values = self.model.values(parameters)
         self.reporter.stage(f"  equations of motion: {self.timings['model_build_s']:.1f} s"
                             f"{' (cached)' if self.model.from_cache else ''}")
+        note = _compile_note(self.model, solver)
+        if note:
+            self.reporter.stage(f"  collocation problem: {note}")
         mark = time.perf_counter()
         self.problem = CollocationProblem(self.model, self.values, spec.task, solver,
                                           CONVENTIONS[subject.profile], parameters.benchmark,
-                                          self.reporter.iteration)
+                                          self._iteration)
         self.timings.update(self.problem.codegen, problem_s=time.perf_counter() - mark)
         self.reporter.stage(
             f"  collocation problem: {self.timings['problem_s']:.1f} s (code generation and "
@@ -99,6 +107,11 @@ class _Run:
             f"{self.timings.get('codegen_compile_s', 0.0):.1f} s)")
         if spec.previous is not None:
             self.previous = Solution.load(spec.previous)
+
+    def _iteration(self, count: int, objective: float, inf_pr: float, inf_du: float) -> None:
+        """IPOPT's progress, with the running attempt's iteration limit."""
+        self.reporter.iteration(count, objective, inf_pr, inf_du,
+                                limit=getattr(self.problem, "iteration_limit", None))
 
     def simulator(self):
         """The forward simulator (built on first use: it costs seconds)."""
@@ -180,7 +193,16 @@ class _Run:
         metrics = self._measure(problem, best.free)
         gain = self.parameters.rider.torque_gain if self.parameters.rider else 1.0
         metrics["energy_physical_J"] = metrics["energy_J"] * gain
-        check = verify(problem, best.free, best.weights, best.objective, self.simulator())
+        simulator = self.simulator()
+        self.reporter.stage("  verifying: constraints, bounds, objective and a forward "
+                            "simulation with the solution's inputs")
+        mark = time.perf_counter()
+        check = verify(problem, best.free, best.weights, best.objective, simulator)
+        self.timings["verify_s"] = time.perf_counter() - mark
+        self.reporter.stage(f"  verification: {self.timings['verify_s']:.1f} s, max constraint "
+                            f"violation {check['max_constraint_violation']:.2e}"
+                            + (f", simulation failed ({check['simulation_error']})"
+                               if "simulation_error" in check else ""))
         steps = calibration.history[1:] if calibration else ()
         self.timings["solve_s"] = sum(a.solve_s for a in (*attempts, *steps))
         self.timings["total_s"] = time.perf_counter() - self.started
@@ -196,6 +218,30 @@ class _Run:
             calibration=tuple(a.summary() for a in calibration.history) if calibration
             else (), versions=_versions(),
             created=datetime.now(UTC).isoformat(timespec="seconds"))
+
+
+def _compile_note(model, solver) -> str:
+    """What building the collocation problem will do and about how long it takes, or ""
+    when its compiled code is in the cache (the
+    benchmarks' codegen + compile times on 2 cores: 27 s for 18 states, 45 s for 22, 102 s
+    for 24, see benchmarks/RESULTS.md; about twice that on a busy machine)."""
+    states = len(model.state_names)
+    estimate = ("~30-60 s" if states <= 18 else "~45-90 s" if states <= 22 else
+                "~1.5-3 min")  # the upper ends: a busy machine
+    if solver.backend == "opty":
+        return (f"opty's code generation and compilation ({estimate} or more on a first "
+                "solve of this model, less from opty's cache)")
+    try:
+        from nohands.data import cache_dir
+        from nohands.ocp.exact import _key
+
+        cached = (cache_dir("casadi") / f"{_key(model, solver.method)}.so").is_file()
+    except Exception:  # a message only: a failure here must not stop the solve
+        cached = False
+    if cached:
+        return ""
+    return (f"generating and compiling the exact-Hessian code, first solve of this model and "
+            f"method, {estimate} (cached afterwards)")
 
 
 def _versions() -> dict[str, str]:

@@ -65,26 +65,27 @@ TARGETS = ("table-3.1", "table-c.1", "table-3.2", "crosswind", "sprung-lane-swit
 
 def _studies(target: str, profile: str, starts: int, store: Path):
     common = {"profile": profile, "starts": starts}
+    unit = {"speed_unit": "km/h"}  # the thesis' speeds; the stores' case ids stay as they were
     lane = [{"when": {"speed": v}, "duration": d} for v, d in DURATIONS.items()]
     if target in ("table-3.1", "table-c.1"):
         return make_study("lane-switch", {"model": list(MODELS), "speed": list(SPEEDS)},
-                          {**common, "task": "lane-switch", "rms": 0.10}, lane, store)
+                          {**common, "task": "lane-switch", "rms": 0.10}, lane, store, **unit)
     if target == "table-3.2":
         return make_study("turn", {"model": list(TABLE_3_2), "task": list(TASKS_3_2)},
-                          {**common, "tracking_weight": 1000.0}, None, store)
+                          {**common, "tracking_weight": 1000.0}, None, store, **unit)
     if target == "crosswind":
         return make_study("crosswind", {"speed": list(CROSSWIND)},
                           {**common, "model": "double-combi", "task": "crosswind",
-                           "tracking_weight": 100.0}, None, store)
+                           "tracking_weight": 100.0}, None, store, **unit)
     if target == "sprung-lane-switch":
         return make_study("sprung-lane-switch", {"spring": list(SPRINGS)},
                           {**common, "model": "triple-combi", "task": "lane-switch",
-                           "speed": 15.0, "rms": 0.20}, None, store)
+                           "speed": 15.0, "rms": 0.20}, None, store, **unit)
     if target == "sprung-crosswind":
         return make_study("sprung-crosswind", {"speed": list(CROSSWIND_SPEEDS),
                                                "spring": list(SPRUNG_CROSSWIND)},
                           {**common, "model": "double-combi", "task": "crosswind",
-                           "tracking_weight": 100.0}, None, store)
+                           "tracking_weight": 100.0}, None, store, **unit)
     raise InputError(f"unknown target {target!r}; choose one of {', '.join(TARGETS)}")
 
 

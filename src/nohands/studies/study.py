@@ -7,18 +7,22 @@ cases and per-case overrides::
     name = "lane-switch-speeds"
     [grid]
     model = ["single-pin", "double-combi"]
-    speed = [12, 14]                 # km/h
+    speed = ["12km/h", "14km/h"]     # or SI numbers: [3.333, 3.889] (m/s)
     [settings]
     task = "lane-switch"
-    rms = 0.10
+    rms = 0.10                       # m; "10cm" too
     [[override]]
-    when = {speed = 14}
+    when = {speed = "14km/h"}
     duration = 7.8
 
 Case keys are the run options of ``nohands.spec.OPTIONS`` (the same as ``nohands solve``'s
-flags, with underscores), in SI units except ``speed``, which study files give in km/h.
+flags, with underscores), SI numbers or strings with units (``"14km/h"``, ``"7.8s"``,
+``"5N m/rad"``, bounds ``{roll = ["-30deg", "30deg"]}``; see ``nohands.units``). The
+study-level key ``speed_unit = "km/h"`` makes bare speed numbers km/h (what study files gave
+before units; the thesis reproductions use it, so that their stores keep their case ids).
 ``bounds`` and ``ipopt`` are tables (``bounds = {roll = [-0.5, 0.5]}``). A case with both a
 speed and a duration is solved for the duration; its speed labels it (the thesis' durations).
+A case keeps its speed in its study's unit and says which (``speed_unit``).
 """
 from __future__ import annotations
 
@@ -45,27 +49,88 @@ CASE_KEYS = tuple(CASE_DEFAULTS)
 # keys added after the first stores: hashed only when not at their default, so that earlier
 # stores keep their ids
 LATER_KEYS = ("previous", "task_file", "steer_torque", "bounds", "ipopt")
+# The units a study gives bare speed numbers in: m/s (SI, the default) or km/h (every study
+# before units; a case without ``speed_unit`` is in km/h).
+SPEED_UNITS = ("m/s", "km/h")
+LEGACY_SPEED_UNIT = "km/h"
+# Case keys that are quantities, by kind (``nohands.units``): a string with a unit is read.
+QUANTITY_KEYS = {"speed": "speed", "duration": "duration", "rms": "length",
+                 "spring": "stiffness", "shift_factor": "lean per slide"}
+FAST_BARE_SPEED = 8.0  # m/s (28.8 km/h, above every thesis speed): a bare study speed above
+# it is likely a km/h number from before units, and is warned about
 
 
 def case_id(case: dict) -> str:
-    """Content hash of a case's spec."""
+    """Content hash of a case's spec. ``speed_unit`` joins it only for a speed in m/s: a case
+    in km/h (every case before the key existed) keeps its id, and an m/s case never takes the
+    result of a km/h case of the same number."""
     spec = {k: v for k, v in case.items()
-            if not (k in LATER_KEYS and v == CASE_DEFAULTS[k])}
+            if not (k in LATER_KEYS and v == CASE_DEFAULTS[k])
+            and not (k == "speed_unit" and (v == LEGACY_SPEED_UNIT or case.get("speed") is None))}
     return content_key(spec, 16)
 
 
 def case_options(case: dict) -> dict:
-    """The run options of a case: its km/h speed in m/s, or, where the case also sets a
-    duration (the thesis' lane-switch durations), the duration decides and the speed only
-    labels the case."""
+    """The run options of a case (SI): its speed in m/s (from its ``speed_unit``, km/h when
+    it has none), or, where the case also sets a duration (the thesis' lane-switch
+    durations), the duration decides and the speed only labels the case."""
     from nohands.units import kmh
 
-    options = dict(case)
-    if options["duration"] is not None:
+    options = {k: v for k, v in case.items() if k != "speed_unit"}
+    unit = case.get("speed_unit", LEGACY_SPEED_UNIT)
+    if options.get("duration") is not None:
         options["speed"] = None
-    elif options["speed"] is not None:
+    elif options.get("speed") is not None and unit == "km/h":
         options["speed"] = kmh(options["speed"])
     return options
+
+
+def _speed_si(case: dict) -> float | None:
+    """A case's speed in m/s, label or not."""
+    from nohands.units import kmh
+
+    speed = case.get("speed")
+    if speed is None or case.get("speed_unit", LEGACY_SPEED_UNIT) != "km/h":
+        return speed
+    return kmh(speed) if isinstance(speed, (int, float)) and not isinstance(speed, bool) \
+        else speed
+
+
+def _read_units(key: str, value, speed_unit: str, where: str):
+    """A study value with its units read: a string with a unit (or a bound's ends) as an SI
+    number, a speed in the study's ``speed_unit``; anything else as it is (the option check
+    judges it)."""
+    from nohands.units import parse_quantity, to_kmh
+
+    if key == "bounds" and isinstance(value, dict):
+        return {name: _bound_ends(name, pair, where) for name, pair in value.items()}
+    kind = QUANTITY_KEYS.get(key)
+    if kind is None or not isinstance(value, str):
+        return value
+    bare = speed_unit if key == "speed" else None
+    try:
+        given = parse_quantity(value, kind, bare)
+    except InputError as exc:
+        raise InputError(f"{where}: {key}: {exc}") from None
+    if key == "speed" and speed_unit == "km/h":
+        # to 12 digits: 3.9m/s is 14.04 km/h, not 14.040000000000001
+        return given.number if given.unit == "km/h" else float(f"{to_kmh(given.value):.12g}")
+    return given.value
+
+
+def _bound_ends(name: str, pair, where: str):
+    """A bound's [lower, upper] with strings with units read (the variable's kind)."""
+    if not isinstance(pair, list) or not any(isinstance(end, str) for end in pair):
+        return pair
+    from nohands.model.assembly import declared_variables
+    from nohands.units import kind_of_unit, parse_quantity
+
+    unit = next((v.unit for v in declared_variables() if v.name == name), "")
+    try:
+        return [parse_quantity(end, kind_of_unit(unit)).value if isinstance(end, str) else end
+                for end in pair]
+    except InputError as exc:
+        raise InputError(f"{where}: bound {name}: {exc}") from None
 
 
 @dataclass
@@ -106,19 +171,23 @@ def _table(value, what: str) -> dict:
 
 
 def make_study(name: str, grid: dict, settings: dict | None = None,
-               overrides: list[dict] | None = None, store: str | Path | None = None) -> Study:
+               overrides: list[dict] | None = None, store: str | Path | None = None,
+               speed_unit: str = "m/s") -> Study:
     """A study from a grid (key -> non-empty list of values; equal values count once), shared
-    settings and overrides; every case's options are checked before anything runs."""
+    settings and overrides; every case's options are checked before anything runs. Values are
+    SI numbers or strings with units; bare speeds are in ``speed_unit`` (m/s or km/h)."""
+    from nohands.errors import require_choice
     from nohands.spec import _checked_options
 
     if not isinstance(name, str) or not name.strip():
         raise InputError(f"a study's name must be text, got {name!r}")
     if store is not None and not isinstance(store, (str, Path)):
         raise InputError(f"a study's store must be a folder name, got {store!r}")
+    require_choice("speed unit", speed_unit, SPEED_UNITS)
     grid = dict(_table(grid, f"the grid of study {name!r}"))
     if not grid:
         raise InputError(f"study {name!r} has an empty [grid]; give at least one key with a "
-                         "list of values, e.g. speed = [12, 14]")
+                         "list of values, e.g. speed = [\"12km/h\", \"14km/h\"]")
     settings = dict(_table(settings or {}, f"the settings of study {name!r}"))
     if overrides is not None and not (isinstance(overrides, list) and all(
             isinstance(o, dict) for o in overrides)):
@@ -128,9 +197,19 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
             raise InputError(f"grid entry {key!r} must be a non-empty list")
+    where = f"study {name!r}"
+
+    def read(table: dict) -> dict:
+        return {k: _read_units(k, v, speed_unit, where) for k, v in table.items()}
+
+    settings = read(settings)
+    overrides = [{**read({k: v for k, v in o.items() if k != "when"}),
+                  **({"when": read(o["when"])} if "when" in o else {})}
+                 for o in overrides or []]
     for key, values in list(grid.items()):
         distinct: dict[str, object] = {}
         for value in values:
+            value = _read_units(key, value, speed_unit, where)
             distinct.setdefault(_same_value(value), value)
         grid[key] = list(distinct.values())
     keys = list(grid)
@@ -138,14 +217,17 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
     for combo in itertools.product(*(grid[k] for k in keys)):
         case = {**CASE_DEFAULTS, **_checked({**settings, **dict(zip(keys, combo, strict=True))},
                                             f"study {name!r}")}
-        for override in overrides or []:
+        for override in overrides:
             when = _checked(override.get("when", {}), "an override's 'when'")
             if all(case[k] == v for k, v in when.items()):
                 case.update(_checked({k: v for k, v in override.items() if k != "when"},
                                      "an override"))
+        case["speed_unit"] = speed_unit
         try:
-            _checked_options(case)
-            _checked_options(case_options(case))
+            options = case_options(case)
+            _checked_options(options)
+            if options["speed"] is None and case["speed"] is not None:  # a label: a speed too
+                _checked_options({"speed": _speed_si(case)})
         except InputError as exc:
             raise InputError(f"study {name!r}, case {dict(zip(keys, combo, strict=True))}: "
                              f"{exc}") from None
@@ -155,19 +237,44 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
 
 
 def load_study(path: str | Path) -> Study:
-    """A study from a TOML file."""
+    """A study from a TOML file (values SI or strings with units; bare speeds in m/s unless
+    the file sets ``speed_unit = "km/h"``)."""
     from nohands.ocp.tasks import read_toml
 
     path = Path(path)
     data = read_toml(path, "study file")
     if "grid" not in data:
         raise InputError(f"study file {path} has no [grid]; give at least one key with a list "
-                         "of values, e.g. speed = [12, 14]")
-    unknown = set(data) - {"name", "store", "grid", "settings", "override"}
+                         "of values, e.g. speed = [\"12km/h\", \"14km/h\"]")
+    unknown = set(data) - {"name", "store", "grid", "settings", "override", "speed_unit"}
     if unknown:
         raise InputError(f"unknown study keys {', '.join(sorted(unknown))} in {path}")
-    return make_study(data.get("name", path.stem), data.get("grid", {}),
-                      data.get("settings"), data.get("override"), data.get("store"))
+    unit = data.get("speed_unit", "m/s")
+    if not isinstance(unit, str) or unit not in SPEED_UNITS:
+        raise InputError(f"speed_unit in {path} must be \"m/s\" or \"km/h\", got {unit!r}")
+    study = make_study(data.get("name", path.stem), data.get("grid", {}),
+                       data.get("settings"), data.get("override"), data.get("store"), unit)
+    if "speed_unit" not in data:  # the tables are checked by now
+        _warn_fast_bare_speeds(path, data)
+    return study
+
+
+def _warn_fast_bare_speeds(path: Path, data: dict) -> None:
+    """Warn of bare speeds that look like km/h (study files gave km/h before units)."""
+    from nohands.progress import get_logger
+
+    found = []
+    for table in (data.get("grid"), data.get("settings"), *(data.get("override") or [])):
+        if isinstance(table, dict):
+            values = table.get("speed")
+            found += [v for v in (values if isinstance(values, list) else [values])
+                      if isinstance(v, (int, float)) and not isinstance(v, bool)
+                      and v > FAST_BARE_SPEED]
+    if found:
+        get_logger("study").warning(
+            f"{path}: bare speeds are m/s: "
+            f"{', '.join(f'{v:g} m/s = {v * 3.6:g} km/h' for v in found)}; if they are km/h, "
+            f"write them with units (\"{found[0]:g}km/h\") or set speed_unit = \"km/h\"")
 
 
 # --- the workers -------------------------------------------------------------------------
