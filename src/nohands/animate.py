@@ -400,6 +400,23 @@ def interactive(solution, out: str | Path, fps: int = 10) -> Path:
     step = max(1, round(1.0 / (fps * (scene.times[1] - scene.times[0]))))
     nodes = list(range(0, len(scene.times), step))
     low, high = _extent(scene)
+    still = _plotly_still(scene, low, high)
+    moving = _plotly_traces(scene, nodes[0])
+    indices = list(range(len(still), len(still) + len(moving)))
+    frames = [go.Frame(name=str(k), data=_plotly_traces(scene, k), traces=indices,
+                       layout={"title": {"text": scene.title(k)}}) for k in nodes]
+    duration = int(1000 * step * (scene.times[1] - scene.times[0]))
+    layout = _plotly_layout(scene, nodes, duration, low, high)
+    figure = go.Figure(data=still + moving, layout=layout, frames=frames)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    pio.write_html(figure, out, include_plotlyjs=True, full_html=True, auto_play=False)
+    return out
+
+
+def _plotly_still(scene: Scene, low, high) -> list:
+    """The traces that do not move: ground grid, target path, wheel tracks."""
+    import plotly.graph_objects as go
+
     grid = ([np.array([[x, low[1], 0.0], [x, high[1], 0.0]])
              for x in np.arange(np.ceil(low[0]), high[0] + 1e-9)] +
             [np.array([[low[0], y, 0.0], [high[0], y, 0.0]])
@@ -416,17 +433,20 @@ def interactive(solution, out: str | Path, fps: int = 10) -> Path:
         still.append(go.Scatter3d(x=track[:, 0], y=track[:, 1], z=track[:, 2], mode="lines",
                                   name=name.replace("_", " ") + " track",
                                   line={"color": colour, "width": 3}))
-    moving = _plotly_traces(scene, nodes[0])
-    indices = list(range(len(still), len(still) + len(moving)))
-    frames = [go.Frame(name=str(k), data=_plotly_traces(scene, k), traces=indices,
-                       layout={"title": {"text": scene.title(k)}}) for k in nodes]
-    duration = int(1000 * step * (scene.times[1] - scene.times[0]))
+    return still
+
+
+def _plotly_layout(scene: Scene, nodes: list[int], duration: int, low, high):
+    """Axes, camera, title, the play/pause buttons and the time slider."""
+    import plotly.graph_objects as go
+
     play = {"frame": {"duration": duration, "redraw": True}, "fromcurrent": True,
             "transition": {"duration": 0}, "mode": "immediate"}
     span = high - low
     axis = {"showticklabels": False, "title": "", "showgrid": False, "zeroline": False,
             "showbackground": False, "showspikes": False}
-    layout = go.Layout(
+    pause = [[None], {"mode": "immediate", "frame": {"duration": 0, "redraw": False}}]
+    return go.Layout(
         title={"text": scene.title(nodes[0]), "font": {"size": 14}},
         scene={"xaxis": {**axis, "range": [low[0], high[0]]},
                "yaxis": {**axis, "range": [high[1], low[1]]},  # y to the rider's right
@@ -438,10 +458,7 @@ def interactive(solution, out: str | Path, fps: int = 10) -> Path:
                       "xanchor": "left", "yanchor": "top",
                       "buttons": [{"label": "Play", "method": "animate",
                                    "args": [None, play]},
-                                  {"label": "Pause", "method": "animate",
-                                   "args": [[None], {"mode": "immediate",
-                                                     "frame": {"duration": 0,
-                                                               "redraw": False}}]}]}],
+                                  {"label": "Pause", "method": "animate", "args": pause}]}],
         sliders=[{"x": 0.12, "len": 0.88, "y": 0.0, "yanchor": "top",
                   "currentvalue": {"prefix": "t = ", "suffix": " s"},
                   "steps": [{"label": f"{scene.times[k]:.2f}", "method": "animate",
@@ -449,7 +466,3 @@ def interactive(solution, out: str | Path, fps: int = 10) -> Path:
                                                                    "redraw": True}}]}
                             for k in nodes]}],
         legend={"x": 0.0, "y": 1.0}, margin={"l": 0, "r": 0, "t": 40, "b": 60})
-    figure = go.Figure(data=still + moving, layout=layout, frames=frames)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    pio.write_html(figure, out, include_plotlyjs=True, full_html=True, auto_play=False)
-    return out

@@ -285,7 +285,7 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
 
 
 def _add_study_commands(sub) -> None:
-    """sweep, results, reproduce, animate and fit-seat."""
+    """sweep, results and reproduce."""
     sweep = sub.add_parser("sweep", help="run a study (a grid of solve cases), resumable")
     sweep.add_argument("study", metavar="STUDY.toml", help="the study definition")
     sweep.add_argument("--workers", type=_limited("workers", int), default=1,
@@ -325,6 +325,9 @@ def _add_study_commands(sub) -> None:
     repro.add_argument("--out", default="results/reproduce", help="output folder")
     _add_verbosity(repro, "no progress bar, warnings and errors only")
 
+
+def _add_run_commands(sub) -> None:
+    """animate and fit-seat."""
     anim = sub.add_parser("animate", help="3D animation and time-lapse of a stored run")
     anim.add_argument("run", metavar="RUN", help="a run folder")
     anim.add_argument("--out", type=_output_file((".gif", ".mp4"), "--out"),
@@ -430,6 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_verbosity(solve, "no progress output, warnings and errors only")
 
     _add_study_commands(sub)
+    _add_run_commands(sub)
     return parser
 
 

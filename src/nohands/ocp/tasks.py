@@ -160,6 +160,20 @@ def _path_end(spec: PathSpec) -> tuple[tuple[str, float], ...]:
     return (("x", float(x_end)), ("y", float(y_end)), ("yaw", yaw))
 
 
+def _wind(wind: dict) -> WindSpec:
+    """The ``[wind]`` table of a task file, checked."""
+    unknown = set(wind) - {f.name for f in fields_of(WindSpec)}
+    if unknown:
+        raise InputError(f"unknown wind keys {', '.join(sorted(unknown))}")
+    for key, value in wind.items():
+        ok = isinstance(value, str) if key in ("kind", "expression") else (
+            isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+        if not ok:
+            raise InputError(f"wind {key} has a wrong type of value: {value!r}")
+    return WindSpec(**wind)
+
+
 def _task_from_dict(data: dict) -> TaskSpec:
     data = dict(data)
     known = {"base", "name", "path", "duration", "speed", "nodes", "tracking_weight",
@@ -198,17 +212,7 @@ def _task_from_dict(data: dict) -> TaskSpec:
                         bounds=tuple((n, lo, hi) for n, (lo, hi) in bounds.items()))
     fields = {}
     if "wind" in data:
-        wind = _table(data, "wind")
-        unknown = set(wind) - {f.name for f in fields_of(WindSpec)}
-        if unknown:
-            raise InputError(f"unknown wind keys {', '.join(sorted(unknown))}")
-        for key, value in wind.items():
-            ok = isinstance(value, str) if key in ("kind", "expression") else (
-                isinstance(value, (int, float)) and not isinstance(value, bool)
-                and math.isfinite(value))
-            if not ok:
-                raise InputError(f"wind {key} has a wrong type of value: {value!r}")
-        fields["wind"] = WindSpec(**wind)
+        fields["wind"] = _wind(_table(data, "wind"))
     if "final" in data:
         final = _table(data, "final")
         for name, value in final.items():

@@ -170,14 +170,9 @@ def _table(value, what: str) -> dict:
     return value
 
 
-def make_study(name: str, grid: dict, settings: dict | None = None,
-               overrides: list[dict] | None = None, store: str | Path | None = None,
-               speed_unit: str = "m/s") -> Study:
-    """A study from a grid (key -> non-empty list of values; equal values count once), shared
-    settings and overrides; every case's options are checked before anything runs. Values are
-    SI numbers or strings with units; bare speeds are in ``speed_unit`` (m/s or km/h)."""
+def _checked_study(name, grid, settings, overrides, store, speed_unit) -> tuple[dict, dict]:
+    """The grid and settings of a study, its parts checked for type and shape."""
     from nohands.errors import require_choice
-    from nohands.spec import _checked_options
 
     if not isinstance(name, str) or not name.strip():
         raise InputError(f"a study's name must be text, got {name!r}")
@@ -197,6 +192,18 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
             raise InputError(f"grid entry {key!r} must be a non-empty list")
+    return grid, settings
+
+
+def make_study(name: str, grid: dict, settings: dict | None = None,
+               overrides: list[dict] | None = None, store: str | Path | None = None,
+               speed_unit: str = "m/s") -> Study:
+    """A study from a grid (key -> non-empty list of values; equal values count once), shared
+    settings and overrides; every case's options are checked before anything runs. Values are
+    SI numbers or strings with units; bare speeds are in ``speed_unit`` (m/s or km/h)."""
+    from nohands.spec import _checked_options
+
+    grid, settings = _checked_study(name, grid, settings, overrides, store, speed_unit)
     where = f"study {name!r}"
 
     def read(table: dict) -> dict:
@@ -464,11 +471,7 @@ def run_study(study: Study, workers: int = 1, scheduler: str | None = None,
             running = [cid for cid, s in status.items() if s == "running"]
             if not running:
                 break
-            if not waited.issuperset(running):
-                owners = sorted({rows[cid]["owner"] for cid in running})
-                _progress_line(f"waiting for {len(running)} case(s) running in another process "
-                               f"({', '.join(owners)})", bar)
-            waited.update(running)
+            _note_waiting(rows, running, waited, bar)
             time.sleep(POLL_S)
     finally:
         if bar is not None:
@@ -478,6 +481,15 @@ def run_study(study: Study, workers: int = 1, scheduler: str | None = None,
     if elsewhere:
         counts["finished-elsewhere"] = elsewhere
     return counts
+
+
+def _note_waiting(rows: dict, running: list[str], waited: set[str], bar) -> None:
+    """Say (once per set of cases) which other processes' cases the sweep waits for."""
+    if not waited.issuperset(running):
+        owners = sorted({rows[cid]["owner"] for cid in running})
+        _progress_line(f"waiting for {len(running)} case(s) running in another process "
+                       f"({', '.join(owners)})", bar)
+    waited.update(running)
 
 
 def _progress(total: int, enabled: bool):
