@@ -9,11 +9,12 @@ See docs/tasks.md ("Backends").
 from __future__ import annotations
 
 import contextlib
-import signal
 import time
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
+
+from nohands.interrupts import interrupts_handled
 
 __all__ = ["CONVERGED", "Attempt", "run_ipopt", "with_metrics"]
 
@@ -68,17 +69,8 @@ def _interruptible(problem):
     def request_stop(signum, frame):
         problem.stop_requested = True
 
-    previous = {}
-    try:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            previous[signum] = signal.signal(signum, request_stop)
-    except ValueError:  # not in the main thread
-        pass
-    try:
+    with interrupts_handled(request_stop):
         yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
 
 
 def _iteration_limit(problem, hessian: str, warm: bool) -> int:

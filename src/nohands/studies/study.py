@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import sys
 import time
 import traceback
@@ -39,6 +40,7 @@ from pathlib import Path
 
 from nohands.errors import InputError
 from nohands.files import content_key
+from nohands.interrupts import interrupts_handled
 from nohands.spec import option_defaults
 from nohands.studies.store import FINISHED, HEARTBEAT_S, Store
 
@@ -295,7 +297,6 @@ PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 def _worker_init(parent: int) -> None:
     """Pool initializer: die with ``parent``, stop on SIGINT/SIGTERM."""
-    import signal
 
     _WORKER["parent"] = parent
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -313,7 +314,6 @@ def _die_with_parent() -> bool:
     if not sys.platform.startswith("linux"):
         return False
     import ctypes
-    import signal
 
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -521,7 +521,7 @@ def _execute(root: str, todo: dict, workers: int, scheduler: str | None, retry: 
     try:
         # the first submits start the workers (spawn): they start ignoring Ctrl-C and SIGTERM
         # until their initializer sets their handlers
-        with _signals_ignored():
+        with interrupts_handled(signal.SIG_IGN):
             futures += [pool.submit(run_case, root, cid, case, retry)
                         for cid, case in itertools.islice(items, size)]
         futures += [pool.submit(run_case, root, cid, case, retry) for cid, case in items]
@@ -541,7 +541,6 @@ def _stop_pool(pool: ProcessPoolExecutor, futures: list) -> None:
     """Cancel the queued cases, ask the running ones to stop (SIGINT: IPOPT stops at its next
     iteration) and wait up to ``GRACE_S`` for them; then, or at a second interrupt, kill the
     workers."""
-    import signal
 
     processes = list((pool._processes or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
@@ -555,30 +554,12 @@ def _stop_pool(pool: ProcessPoolExecutor, futures: list) -> None:
     except KeyboardInterrupt:  # a second interrupt: no more waiting
         pass
     finally:
-        with _signals_ignored():
+        with interrupts_handled(signal.SIG_IGN):
             for process in processes:
                 if process.is_alive():
                     process.kill()
             for process in processes:
                 process.join(timeout=5.0)
-
-
-@contextmanager
-def _signals_ignored():
-    """SIGINT and SIGTERM ignored in the body (in the main thread; elsewhere a no-op)."""
-    import signal
-
-    previous = {}
-    try:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            previous[signum] = signal.signal(signum, signal.SIG_IGN)
-    except ValueError:  # not the main thread
-        pass
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
 
 
 def _execute_dask(root: str, todo: dict, scheduler: str, retry: bool, record) -> None:
@@ -598,6 +579,6 @@ def _execute_dask(root: str, todo: dict, scheduler: str, retry: bool, record) ->
             for future in dask_completed(futures):
                 record(future.result())
         except BaseException:
-            with _signals_ignored():
+            with interrupts_handled(signal.SIG_IGN):
                 client.cancel(futures)
             raise
