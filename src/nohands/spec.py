@@ -52,13 +52,17 @@ LIMITS = {
 }
 
 
+def _is_number(value) -> bool:
+    """Whether ``value`` is an int or float (a bool is not a number here)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def check_limit(key: str, value, what: str | None = None) -> None:
     """Raise an InputError unless ``value`` is a finite number within ``LIMITS[key]``."""
     low, high, unit = LIMITS[key]
     what = what or f"option {key}"
     unit = f" {unit}" if unit else ""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value):
+    if not (_is_number(value) and math.isfinite(value)):
         raise InputError(f"{what} must be a finite number, got {value!r}")
     def text(v) -> str:
         return str(int(v)) if float(v).is_integer() and abs(v) < 1e15 else f"{v:g}"
@@ -214,7 +218,7 @@ def _checked_options(options: dict) -> dict:
         if value is None:
             continue
         kind = _BY_KEY[key].kind
-        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        number = _is_number(value)
         if number and not math.isfinite(value):
             raise InputError(f"option {key} must be a finite number, got {value!r}")
         ok = number if kind in (int, float) else isinstance(value, kind)
@@ -239,7 +243,7 @@ def _check_ipopt(options: dict) -> None:
     for key, value in options.items():
         if not isinstance(key, str) or not key.strip():
             raise InputError(f"an IPOPT option needs a name, got {key!r}")
-        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        number = _is_number(value)
         if not (number or isinstance(value, str)):
             raise InputError(f"IPOPT option {key} must be a number or text, got {value!r}")
         if number and not math.isfinite(value):
