@@ -189,6 +189,8 @@ OTHER_CASES = [
     ("params", "--rider", "none", "--model", "single-pin"),
     ("sweep", "{tmp}/s.toml", "--workers", "0"), ("sweep", "{tmp}/s.toml", "--workers", "100000"),
     ("reproduce", "table-3.1", "--starts", "0"), ("reproduce", "table-3.1", "--starts", "1e9"),
+    ("reproduce", "table-3.1", "--refine", "-1"), ("reproduce", "table-3.1", "--refine", "11"),
+    ("reproduce", "table-3.1", "--refine", "two"),
 ]
 CLI_CORPUS = (SOLVE_CASES + IPOPT_CASES + BOUND_CASES + STABILITY_CASES + PATH_CASES
               + SOLVE_OUT_CASES + FILE_CASES + CORRUPT_CASES + WHERE_CASES + SCHEDULER_CASES

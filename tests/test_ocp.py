@@ -20,7 +20,7 @@ from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.paths import make_path
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
 from nohands.ocp.solution import Solution
-from nohands.ocp.starts import distinct_optima
+from nohands.ocp.starts import agreement, distinct_optima
 from nohands.parameters import load_parameters
 from nohands.spec import RunSpec
 from nohands.units import kmh
@@ -111,6 +111,20 @@ def test_only_distinct_converged_optima_are_solved_again():
     assert [o.objective for o in distinct_optima(outcomes, calibrated)] == [1.5, 2.0]
 
 
+def test_evidence_counts_the_starts_that_reached_the_reported_optimum():
+    def start(objective, converged=True, weight=1.0):
+        return Attempt(np.zeros(1), 0 if converged else -1, "", objective, 0.0, 1, "exact",
+                       0.0, False, {"tracking": weight})
+    best = start(2.0)
+    others = [start(2.0 * (1 + 1e-8)), start(2.1), start(1.0, converged=False),
+              start(1.5, weight=10.0), start(3.0)]
+    assert agreement([best, *others], best) == {
+        "starts_compared": 4, "starts_agreeing": 2, "objective_spread": pytest.approx(0.5)}
+    # calibrated: the reported attempt is not among the starts (other weights)
+    assert agreement([start(1.0, weight=100.0)], best) == {
+        "starts_compared": 1, "starts_agreeing": 1, "objective_spread": 0.0}
+
+
 def test_calibration_stops_at_an_rms_floor():
     target = 0.10
 
@@ -165,6 +179,18 @@ def test_every_guess_strategy_runs(small_problem, strategy):
     assert np.all(np.isfinite(free)) and info["status"] in range(-10, 10)
     if strategy in ("path", "previous"):
         assert info["status"] in (0, 1)
+
+
+def test_previous_guess_at_another_duration_scales_the_rates(small_problem):
+    problem, _ = small_problem
+    path = initial_guess(problem, "path")
+    states, inputs = problem.unpack(path)
+    slower = Solution(problem.times * 2, states, problem.state_names, inputs,
+                      problem.input_names, np.zeros((problem.nodes, 0)), ())
+    resampled, _ = problem.unpack(initial_guess(problem, "previous", previous=slower))
+    x, x_rate = (problem.state_names.index(n) for n in ("x", "x_rate"))
+    assert np.allclose(resampled[:, x], states[:, x])
+    assert np.allclose(resampled[:, x_rate], 2 * states[:, x_rate])
 
 
 def test_random_guess_is_seeded(small_problem):

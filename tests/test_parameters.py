@@ -48,9 +48,11 @@ def _jason_on_browser():
 
 def test_default_rider_partitions_the_yeadon_rider(default):
     """Upper body plus the legs lumped into B is bicycleparameters' rigid rider on the Browser
-    (same mass and mass centre), and its three segments plus the legs sum exactly to the whole
-    yeadon body. The inertia differs from bicycleparameters' by yeadon's rotation convention
-    (test_yeadon_inertia_rotation)."""
+    (same mass; the same mass centre but for the corrected solids' centres,
+    ``nohands.yeadon_fixes``), and its three segments plus the legs sum exactly to the whole
+    (corrected) yeadon body. The inertia differs from bicycleparameters' by yeadon's rotation
+    convention (test_yeadon_inertia_rotation) and solid inertias (tests/test_yeadon_solids.py).
+    """
     from nohands.parameters import (
         HEAD,
         LEGS,
@@ -58,37 +60,47 @@ def test_default_rider_partitions_the_yeadon_rider(default):
         UPPER_TORSO,
         YEADON_TO_BENCHMARK,
         Segment,
+        _Frame,
         _yeadon_piece,
         combine,
     )
+    from nohands.yeadon_fixes import piece_properties
 
     bike = _jason_on_browser()
     human = bike.human
     ref = {k: float(getattr(v, "nominal_value", v)) for k, v in
            bike.parameters["Benchmark"].items()}
+
+    def combined(names, transposed: bool = False, corrected: bool = True) -> Segment:
+        parts = []
+        for name in names:
+            owner, piece = _yeadon_piece(human, name)
+            rot = np.asarray(owner.rot_mat)
+            if corrected:
+                mass, com, local = piece_properties(piece, rot)
+            else:
+                mass, com, local = (piece.mass, np.ravel(piece.center_of_mass),
+                                    np.asarray(piece.rel_inertia))
+            inertia = rot.T @ local @ rot if transposed else rot @ local @ rot.T
+            parts.append(Segment.from_arrays(mass, com, inertia))
+        return combine(*parts)
+
+    segments = ("P", "T", "C", "A1", "A2", "B1", "B2", "J1", "J2", "K1", "K2")
+    whole, raw = combined(segments), combined(segments, corrected=False)
+    frame = _Frame(default.bicycle_benchmark, bike.parameters["Measured"])
+    shift = frame.point(whole.com) - frame.point(raw.com)  # the corrected solid centres
+    assert 1e-3 < np.linalg.norm(shift) < 1e-2
     bodies = default.bodies()
     ours = combine(bodies["rear_frame"], bodies["lower_torso"], bodies["upper_torso"],
                    bodies["head"])
     assert ours.mass == pytest.approx(ref["mB"], rel=1e-12)
-    assert ours.com[0] == pytest.approx(ref["xB"], abs=1e-12)
-    assert ours.com[2] == pytest.approx(ref["zB"], abs=1e-12)
-
-    def combined(names, transposed: bool = False) -> Segment:
-        parts = []
-        for name in names:
-            owner, piece = _yeadon_piece(human, name)
-            rot, local = np.asarray(owner.rot_mat), np.asarray(piece.rel_inertia)
-            inertia = rot.T @ local @ rot if transposed else rot @ local @ rot.T
-            parts.append(Segment.from_arrays(piece.mass, np.ravel(piece.center_of_mass),
-                                             inertia))
-        return combine(*parts)
-
-    segments = ("P", "T", "C", "A1", "A2", "B1", "B2", "J1", "J2", "K1", "K2")
+    expected = np.array([ref["xB"], 0.0, ref["zB"]]) + whole.mass / ref["mB"] * shift
+    assert ours.com[0] == pytest.approx(expected[0], abs=1e-12)
+    assert ours.com[2] == pytest.approx(expected[2], abs=1e-12)
     # yeadon's own whole-body inertia uses the transposed rotation, segment by segment
-    np.testing.assert_allclose(combined(segments, transposed=True).inertia,
+    np.testing.assert_allclose(combined(segments, transposed=True, corrected=False).inertia,
                                np.asarray(human.inertia), atol=1e-12)
     # our pieces (solids of C split between upper torso and head) sum to the whole body
-    whole = combined(segments)
     np.testing.assert_allclose(combined((*LOWER_TORSO, *UPPER_TORSO, *HEAD, *LEGS)).inertia,
                                whole.inertia, atol=1e-12)
     rider = combine(bodies["lower_torso"], bodies["upper_torso"], bodies["head"],
@@ -108,17 +120,34 @@ def test_yeadon_inertia_rotation(default):
     """A segment tilted forward by the somersault angle: its inertia in yeadon's global frame
     must be R I R^T (R maps the segment's axes to global). yeadon 2.0.1 returns R^T I R."""
     from nohands.parameters import YEADON_TO_BENCHMARK, _Frame
+    from nohands.yeadon_fixes import piece_properties
 
     bike = _jason_on_browser()
     thorax = bike.human.T
-    rot, local = np.asarray(thorax.rot_mat), np.asarray(thorax.rel_inertia)
+    rot, raw = np.asarray(thorax.rot_mat), np.asarray(thorax.rel_inertia)
+    local = piece_properties(thorax, rot)[2]  # corrected solid (tests/test_yeadon_solids.py)
     assert rot[2, 1] > 0.1  # the spine leans forward (yeadon y points backward)
     ours = _Frame(default.bicycle_benchmark, bike.parameters["Measured"]).segment(
         bike.human, ("T",))
     expected = YEADON_TO_BENCHMARK @ (rot @ local @ rot.T) @ YEADON_TO_BENCHMARK.T
     np.testing.assert_allclose(ours.inertia, expected, atol=1e-14)
-    np.testing.assert_allclose(np.asarray(thorax.inertia), rot.T @ local @ rot, atol=1e-14)
+    np.testing.assert_allclose(np.asarray(thorax.inertia), rot.T @ raw @ rot, atol=1e-14)
     assert abs(expected[0, 2]) > 1e-3
+
+
+def test_profiles_take_yeadon_solids_differently(default, data_path):
+    """``default`` integrates yeadon's solids afresh (``nohands.yeadon_fixes``), while
+    ``thesis-2025`` keeps yeadon 2.0.1's numbers: the pelvis' inertia trace (invariant under
+    rotation) is yeadon's there and 0.0204 kg m^2 larger under ``default``."""
+    from nohands.yeadon_fixes import piece_properties
+
+    pelvis = _jason_on_browser().human.P
+    thesis = load_parameters("Browser", "Jason", "thesis-2025", parse_model("double-combi"))
+    raw = np.trace(pelvis.rel_inertia)
+    fixed = np.trace(piece_properties(pelvis, pelvis.rot_mat)[2])
+    assert np.trace(thesis.rider.lower_torso.inertia_array) == pytest.approx(raw, rel=1e-12)
+    assert np.trace(default.rider.lower_torso.inertia_array) == pytest.approx(fixed, rel=1e-12)
+    assert fixed - raw == pytest.approx(0.0204, abs=1e-4)
 
 
 def test_joint_locations(default):

@@ -17,7 +17,7 @@ import pytest
 from nohands.cli import main
 from nohands.studies.reproduce import _studies
 from nohands.studies.store import FINISHED, LEASE_S, Store, owner_tag
-from nohands.studies.study import case_id, load_study, make_study, run_study
+from nohands.studies.study import case_id, case_options, load_study, make_study, run_study
 
 GRID = """
 name = "{name}"
@@ -66,6 +66,13 @@ def test_local_pool_sweep_and_export(data_path, tmp_path, capsys):
     rows = Store(study.store).rows("pool")
     assert {r["status"] for r in rows} <= set(FINISHED) and len(rows) == 4
     assert all(Path(r["run"], "record.json").is_file() for r in rows)
+    # determinism: a pool worker and this process find the same optimum
+    from nohands.ocp import solve
+    from nohands.progress import Reporter
+
+    row = next(r for r in rows if r["outcome"]["converged"])
+    again = solve(**case_options(study.ids[row["id"]]), reporter=Reporter(quiet=True))
+    assert again.outcome.objective == pytest.approx(row["outcome"]["objective"], rel=1e-8)
     # a second run skips everything
     assert run_study(study, workers=2, progress=False) == {"skipped-finished": 4}
     # export round trips
@@ -346,3 +353,43 @@ def test_concurrent_writers(tmp_path):
     rows = store.rows("busy")
     assert all(r["status"] == "converged" and r["attempts"] == 1 for r in rows)
     assert json.dumps(rows[0]["metrics"]) == '{"energy_J": 1.0}'
+
+
+def test_neighbours_are_one_step_apart():
+    from nohands.studies.refine import neighbours
+
+    lane = _studies("table-3.1", "thesis-2025", 3, "store")
+    named = {(c["model"], c["speed"]): cid for cid, c in lane.ids.items()}
+    near = neighbours(lane.ids)
+    found = {(lane.ids[n]["model"], lane.ids[n]["speed"])
+             for n in near[named[("single-pin", 14.0)]]}
+    assert found == {("single-pin", 12.0), ("single-pin", 16.0), ("double-pin", 14.0),
+                     ("single-combi", 14.0)}
+    assert {lane.ids[n]["model"] for n in near[named[("single-torso", 8.0)]]} == \
+        {"single-torso"}
+
+
+def test_refinement_takes_a_neighbours_better_optimum(data_path, tmp_path):
+    """A case whose stored optimum is beaten by the re-solve from its neighbour's optimum
+    takes the re-solve's (here the stored objective is raised to stand for a poor local
+    optimum); the other case keeps its own, and a second refinement reuses the stored
+    probes and gives the same answer."""
+    from nohands.studies.refine import refine
+
+    study = make_study("lane", {"speed": [13.0, 14.0]},
+                       {"model": "single-pin", "task": "lane-switch", "nodes": 30,
+                        "max_iter": 400}, None, tmp_path / "store", speed_unit="km/h")
+    run_study(study, workers=1, progress=False)
+    store = Store(study.store)
+    rows = {r["spec"]["speed"]: r for r in store.rows(study.name)}
+    assert all(r["status"] == "converged" for r in rows.values())
+    poor = rows[13.0]
+    raised = {**poor["outcome"], "objective": poor["outcome"]["objective"] * 1.5}
+    store.finish(poor["id"], "converged", outcome=raised, metrics=poor["metrics"],
+                 verification=poor["verification"], timings=poor["timings"], run=poor["run"])
+    best = refine(study, progress=False)
+    assert best[poor["id"]]["refined_from"] == rows[14.0]["id"]
+    assert best[poor["id"]]["outcome"]["objective"] == pytest.approx(
+        poor["outcome"]["objective"], rel=1e-4)
+    assert "refined_from" not in best[rows[14.0]["id"]]
+    assert refine(study, progress=False)[poor["id"]]["refined_from"] == rows[14.0]["id"]

@@ -15,8 +15,17 @@ The public API (loaded on first use, so the command line starts quickly):
 ``solve``, ``make_task``, ``Solution``
     hands-free optimal control and its results (``nohands.ocp``, ``nohands.ocp.solution``).
 """
+import os
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+
+# One BLAS thread unless the user chose: IPOPT's MUMPS calls the OpenBLAS bundled with
+# cyipopt-wheels, whose blocked kernels add in an order that depends on the thread count, so
+# this keeps an optimum the same on any machine and for any --workers (docs/tasks.md,
+# "Determinism"); the record's ``versions`` give the values used. Set before any BLAS loads.
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+for _name in BLAS_THREADS:
+    os.environ.setdefault(_name, "1")
 
 try:
     __version__ = version("nohands")

@@ -323,6 +323,10 @@ def _add_study_commands(sub) -> None:
     repro.add_argument("--starts", type=_limited("starts", int), default=3,
                        help="initial guesses per case (default: 3)")
     repro.add_argument("--out", default="results/reproduce", help="output folder")
+    repro.add_argument("--refine", type=_limited("refine", int), default=0, metavar="ROUNDS",
+                       help="then solve every case again from its neighbours' optima "
+                       "(adjacent speed or spring, nested model), up to ROUNDS rounds, "
+                       "keeping the better (default: 0, off)")
     _add_verbosity(repro, "no progress bar, warnings and errors only")
 
 
@@ -732,8 +736,8 @@ def _cmd_solve(args) -> int:
         print("nohands: interrupted; the run reached so far is saved", file=sys.stderr)
         return 130
     if not outcome.converged:
-        print(f"nohands: error: the solver did not converge ({outcome.status_message}); "
-              f"the run is saved in {folder}", file=sys.stderr)
+        print(f"nohands: error: the solver did not converge ({outcome.status_message})"
+              f"{_infeasibility_hint(result)}; the run is saved in {folder}", file=sys.stderr)
         return 1
     if outcome.calibrated is False:
         print(f"nohands: error: no converged solve reached RMS {outcome.target_rms:g}"
@@ -742,6 +746,19 @@ def _cmd_solve(args) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+INFEASIBLE = -2  # IPOPT: converged to a point of local infeasibility
+
+
+def _infeasibility_hint(result) -> str:
+    """A note when IPOPT stopped at a point of local infeasibility in some attempt."""
+    statuses = [s.get("status") for s in result.starts] + [
+        (s.get("exact_attempt") or {}).get("status") for s in result.starts]
+    if INFEASIBLE not in statuses:
+        return ""
+    return (" - IPOPT found no feasible point near the start: the task's constraints may "
+            "admit no motion of this model (docs/tasks.md, 'Infeasible tasks')")
 
 
 def _weight_note(outcome) -> str:
@@ -776,10 +793,8 @@ def _print_solution(result, folder) -> None:
          f" problem {timings['problem_s']:.1f} (code/compile "
          f"{timings.get('codegen_compile_s', 0.0):.1f}), IPOPT {timings['solve_s']:.1f}"),
     ]
-    if outcome.starts_tried > 1:
-        spread = [s["objective"] for s in result.starts if s["converged"]]
-        rows.append(("starts", f"{outcome.starts_converged}/{outcome.starts_tried} converged",
-                     f"objectives {min(spread):.6g}..{max(spread):.6g}" if spread else ""))
+    rows.append(("starts", f"{outcome.starts_converged}/{outcome.starts_tried} converged",
+                 _evidence(outcome)))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value:>12}  {unit}")
@@ -790,6 +805,17 @@ def _print_solution(result, folder) -> None:
               f"{to_kmh(metrics['avg_speed_ms']):.3g} km/h); check the final condition and "
               "duration")
     print(f"run saved in {folder}")
+
+
+def _evidence(outcome) -> str:
+    """How many converged starts at the reported weights reached the optimum, and the
+    others' largest excess."""
+    if outcome.starts_compared <= 1:
+        return "no other start reached this weight: optimum not cross-checked"
+    others = outcome.starts_compared - outcome.starts_agreeing
+    return (f"{outcome.starts_agreeing}/{outcome.starts_compared} reached this optimum"
+            + (f"; {others} others up to {100 * outcome.objective_spread:+.3g} %"
+               if others else ""))
 
 
 def _fmt(value) -> str:
@@ -861,7 +887,7 @@ def _cmd_reproduce(args) -> int:
     from nohands.studies.reproduce import reproduce
 
     files = reproduce(args.target, args.profile, args.workers, args.scheduler, args.starts,
-                      args.out, progress=not args.quiet)
+                      args.out, progress=not args.quiet, refine_rounds=args.refine)
     for path in files:
         print(path)
     missing = getattr(files, "without_result", {})

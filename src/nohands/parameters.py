@@ -16,7 +16,8 @@ Profiles:
 
 ``default``
     The physics as the thesis describes it: every segment where yeadon places it on the
-    bicycle (so the all-weld rider equals bicycleparameters' rigid rider), the legs lumped
+    bicycle (so the all-weld rider is bicycleparameters' rigid rider, with yeadon 2.0.1's
+    solid and rotation defects corrected: ``nohands.yeadon_fixes``), the legs lumped
     with the parallel-axis theorem about the moved rear-frame mass centre, 10 N m s/rad of
     damping on every rider joint, joint torques applied once and a restoring steer spring.
 ``thesis-2025``
@@ -40,6 +41,7 @@ import numpy as np
 from nohands.config import PROFILES, RiderSpec
 from nohands.data import require_data
 from nohands.errors import InputError
+from nohands.yeadon_fixes import piece_properties
 
 __all__ = ["Parameters", "RiderParameters", "Segment", "load_parameters"]
 
@@ -283,17 +285,20 @@ class _Frame:
     def segment(self, human, names: tuple[str, ...]) -> Segment:
         """Combined yeadon segments and solids as a benchmark-frame Segment.
 
-        Inertias are rotated from each segment's own frame into yeadon's global frame here
-        (``R I R^T``, ``R`` the segment's ``rot_mat``): yeadon 2.0.1 applies the transposed
-        rotation (``rotate_inertia`` is documented as global-to-local but called on the local
-        tensor), which flips the sign of the products of inertia of every tilted segment.
+        Each solid's mass centre and inertia are integrated afresh (``nohands.yeadon_fixes``:
+        yeadon 2.0.1 understates a stadium solid's moment about its long axis and measures a
+        truncated cone's mass centre from the wrong end). Inertias are rotated from each
+        segment's own frame into yeadon's global frame here (``R I R^T``, ``R`` the segment's
+        ``rot_mat``): yeadon 2.0.1 applies the transposed rotation (``rotate_inertia`` is
+        documented as global-to-local but called on the local tensor), which flips the sign of
+        the products of inertia of every tilted segment.
         """
         parts = []
         for name in names:
             owner, piece = _yeadon_piece(human, name)
             rot = np.asarray(owner.rot_mat)
-            parts.append(self._in_benchmark(piece.mass, piece.center_of_mass,
-                                            rot @ piece.rel_inertia @ rot.T))
+            mass, com, local = piece_properties(piece, rot)
+            parts.append(self._in_benchmark(mass, com, rot @ local @ rot.T))
         return combine(*parts)
 
     def _in_benchmark(self, mass: float, com, yeadon_inertia) -> Segment:

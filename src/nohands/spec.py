@@ -49,6 +49,7 @@ LIMITS = {
     "speeds": (2, 100_000, "speeds"),  # nohands stability --speeds COUNT
     "fps": (1, 1000, "frames per second"),  # nohands animate --fps
     "workers": (1, 256, "processes"),  # nohands sweep/reproduce --workers
+    "refine": (0, 10, "rounds"),  # nohands reproduce --refine
 }
 
 

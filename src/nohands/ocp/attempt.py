@@ -1,8 +1,9 @@
 """One IPOPT run of a collocation problem and its typed outcome (``Attempt``).
 
 An attempt starts from a free vector with given objective weights and a Hessian (``exact`` or
-``limited-memory``); warm-started from an earlier attempt it reuses that one's multipliers and
-starts with a small barrier parameter, so it stays near that optimum. Ctrl-C (SIGINT) and
+``limited-memory``), its objective scaled for IPOPT by ``problem.objective_scale``;
+warm-started from an earlier attempt it reuses that one's multipliers and starts with a
+small barrier parameter, so it stays near that optimum. Ctrl-C (SIGINT) and
 SIGTERM ask IPOPT to stop at the next iteration; the attempt then says ``interrupted``.
 See docs/tasks.md ("Backends").
 """
@@ -95,8 +96,9 @@ def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
     nlp.add_option("max_iter", problem.iteration_limit)
     nlp.add_option("warm_start_init_point", "yes" if warm else "no")
     nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
+    nlp.add_option("obj_scaling_factor", problem.objective_scale(weights))
     for key, value in problem.solver.options:  # options the user gave win over the above
-        if key in ("mu_init", "warm_start_init_point"):
+        if key in ("mu_init", "warm_start_init_point", "obj_scaling_factor"):
             nlp.add_option(key, value)
     start = time.perf_counter()
     with _interruptible(problem), problem.weighted(weights):

@@ -7,7 +7,8 @@ rolling, and the steer and roll of a steady turn of the path's curvature (kinema
 inputs (wind on when present) from the upright start at the mean speed, held after the
 bicycle falls past the roll bound; ``zeros``;
 ``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
-resampled onto the new time grid by fraction of the duration.
+resampled onto the new time grid by fraction of the duration, its rates scaled by the ratio
+of the durations.
 """
 from __future__ import annotations
 
@@ -108,12 +109,18 @@ def _simulated_states(problem, simulator) -> np.ndarray:
 
 
 def _resampled(problem, previous) -> np.ndarray:
+    """``previous`` on this problem's grid by fraction of the duration; rates scaled by the
+    ratio of the durations, so a solution at another speed is a kinematically consistent
+    start (continuation in speed or duration)."""
     fraction = problem.times / problem.task.duration
     old = previous.times / previous.times[-1]
+    rate_scale = previous.times[-1] / problem.task.duration
+    rates = {v.name for v in problem.model.variables if v.kind == "speed"}
 
     def column(source_names, data, name):
         if name in source_names:
-            return np.interp(fraction, old, data[:, source_names.index(name)])
+            values = np.interp(fraction, old, data[:, source_names.index(name)])
+            return values * rate_scale if name in rates else values
         return np.zeros(problem.nodes)
 
     states = np.column_stack([column(previous.state_names, previous.states, name)

@@ -183,6 +183,17 @@ class CollocationProblem:
         finally:
             self._weights = previous
 
+    def objective_scale(self, weights: dict[str, float]) -> float:
+        """IPOPT's objective scaling for a run with ``weights``: one over the effort term's
+        coefficient ``1 - W``, so the torques keep unit weight as tracking grows (W -> 1).
+        Unscaled, the objective (1e-3 on the turns at w_t 1000) is swamped by IPOPT's barrier
+        terms: Double-Pin turn, default, exact Hessian: 1500 iterations without converging
+        before, 9 with it (docs/tasks.md, "Scaling")."""
+        merged = {**self._default_weights, **weights}
+        coefficients = dict(zip(self.cost.names, self.cost.coefficients(merged), strict=True))
+        effort = float(coefficients.get("effort", 0.0))
+        return 1.0 / effort if effort > 0 else 1.0
+
     def objective(self, free: np.ndarray, weights: dict[str, float] | None = None) -> float:
         """J of a free vector (weights: those of the current run unless given)."""
         return self.cost.value(free, self.weights if weights is None else weights)

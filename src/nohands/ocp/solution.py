@@ -26,7 +26,8 @@ SUMMARY_KEYS = ("converged", "energy_J", "avg_torque_Nm", "rms_m", "rms_geometri
                 "max_lateral_deviation_m", "tracking_weight", "iterations", "solve_s",
                 "max_constraint_violation", "min_steer_deg", "min_yaw_deg",
                 "roll_out_peak_deg", "roll_out_duration_s", "avg_speed_ms", "objective",
-                "status_message", "hessian", "calibrated")
+                "status_message", "hessian", "calibrated", "starts_tried", "starts_converged",
+                "starts_compared", "starts_agreeing", "objective_spread")
 
 
 def _json_default(value):
@@ -40,8 +41,10 @@ def _json_default(value):
 @dataclass(frozen=True)
 class Outcome:
     """How the reported optimum was reached: IPOPT's status, the weights, calibration, the
-    largest constraint violation, the first node the start and dynamics determine, and how
-    many starts were tried and converged."""
+    largest constraint violation, the first node the start and dynamics determine, and the
+    evidence: how many starts were tried and converged, how many converged at the reported
+    weights (``starts_compared``) and reached this optimum (``starts_agreeing``, objective
+    within 1e-6 relative), and the others' largest relative excess (``objective_spread``)."""
 
     status: int
     status_message: str
@@ -58,6 +61,9 @@ class Outcome:
     first_node: int = 0
     starts_tried: int = 1
     starts_converged: int = 0
+    starts_compared: int = 0
+    starts_agreeing: int = 0
+    objective_spread: float = 0.0
 
     @classmethod
     def from_dict(cls, data: dict) -> Outcome:

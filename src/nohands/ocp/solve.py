@@ -9,6 +9,7 @@ what was reached. The steps are separate modules: ``attempt`` (one IPOPT run), `
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import replace
 from datetime import UTC, datetime
@@ -16,12 +17,19 @@ from importlib.metadata import version
 
 import numpy as np
 
+from nohands import BLAS_THREADS
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.guess import initial_guess, start_strategies
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.solution import Outcome, Solution
-from nohands.ocp.starts import best_attempt, describe, distinct_optima, solve_starts
+from nohands.ocp.starts import (
+    agreement,
+    best_attempt,
+    describe,
+    distinct_optima,
+    solve_starts,
+)
 from nohands.ocp.verify import verify
 from nohands.progress import EOM_FIRST_BUILD, Reporter, model_cached
 from nohands.spec import RunSpec, run_spec
@@ -184,7 +192,8 @@ class _Run:
             calibrated=None if target is None else bool(
                 best.converged and abs(best.metrics["rms_m"] - target) <= RMS_TOLERANCE),
             max_constraint_violation=violation, first_node=self.problem.first_node,
-            starts_tried=len(attempts), starts_converged=sum(a.converged for a in attempts))
+            starts_tried=len(attempts), starts_converged=sum(a.converged for a in attempts),
+            **agreement(attempts, best))
 
     def _solution(self, best: Attempt, attempts: list[Attempt],
                   calibration: Calibration | None) -> Solution:
@@ -251,4 +260,5 @@ def _versions() -> dict[str, str]:
              "bicycleparameters", "yeadon")
     found = {name: version(name) for name in names}
     found["ipopt"] = ".".join(map(str, cyipopt.IPOPT_VERSION))
+    found.update({name: os.environ.get(name, "") for name in BLAS_THREADS})
     return found

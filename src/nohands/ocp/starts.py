@@ -16,7 +16,8 @@ import numpy as np
 
 from nohands.ocp.attempt import Attempt, run_ipopt
 
-__all__ = ["SAME_OPTIMUM", "best_attempt", "describe", "distinct_optima", "solve_starts"]
+__all__ = ["SAME_OPTIMUM", "agreement", "best_attempt", "describe", "distinct_optima",
+           "solve_starts"]
 
 SAME_OPTIMUM = 1e-6  # relative objective difference below which two starts found one optimum
 
@@ -81,3 +82,15 @@ def distinct_optima(attempts: list[Attempt], reference: Attempt) -> list[Attempt
                for d in distinct):
             distinct.append(attempt)
     return distinct[1:]
+
+
+def agreement(attempts: list[Attempt], best: Attempt) -> dict[str, float | int]:
+    """The evidence for ``best``: of the converged attempts at its weights (``compared``),
+    how many reached its optimum (``agreeing``: objective within SAME_OPTIMUM, relative), and
+    the largest relative excess of the others' objectives over it (``spread``, 0 if none)."""
+    pool = [a for a in {id(a): a for a in (*attempts, best)}.values()
+            if a.converged and a.weights == best.weights]
+    excess = [(a.objective - best.objective) / abs(best.objective or 1.0) for a in pool]
+    return {"starts_compared": len(pool),
+            "starts_agreeing": sum(abs(e) <= SAME_OPTIMUM for e in excess),
+            "objective_spread": max(excess, default=0.0)}

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from nohands.errors import InputError, require_choice
+from nohands.studies.refine import refine
 from nohands.studies.store import Store
 from nohands.studies.study import make_study, run_study
 
@@ -91,17 +92,22 @@ def _studies(target: str, profile: str, starts: int, store: Path):
 
 def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
               scheduler: str | None = None, starts: int = 3,
-              out: str | Path = "results/reproduce", progress: bool = True) -> list[Path]:
+              out: str | Path = "results/reproduce", progress: bool = True,
+              refine_rounds: int = 0) -> list[Path]:
     """Run (or reuse) a target's cases and write its tables and figure; returns the files
     (a ``Reproduced`` list: ``cases`` run and ``without_result``, the cases that gave no
-    value, by status)."""
+    value, by status). With ``refine_rounds`` the cases are then solved again from their
+    neighbours' optima (``nohands.studies.refine``) for up to that many rounds."""
     require_choice("target", target, TARGETS)
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
         raise InputError(f"starts must be a whole number >= 1 (initial guesses per case), "
                          f"got {starts!r}")
+    if isinstance(refine_rounds, bool) or not isinstance(refine_rounds, int) or \
+            refine_rounds < 0:
+        raise InputError(f"refine_rounds must be a whole number >= 0, got {refine_rounds!r}")
     if target == "all":
-        parts = [reproduce(name, profile, workers, scheduler, starts, out, progress)
-                 for name in TARGETS[:-1]]
+        parts = [reproduce(name, profile, workers, scheduler, starts, out, progress,
+                           refine_rounds) for name in TARGETS[:-1]]
         merged = Reproduced(path for part in parts for path in part)
         for part in parts:
             merged.cases += part.cases
@@ -114,8 +120,10 @@ def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
         return Reproduced(_stability(folder, profile))
     study = _studies(target, profile, starts, Path(out) / profile / "store")
     run_study(study, workers=workers, scheduler=scheduler, progress=progress)
+    found = refine(study, workers, scheduler, progress, refine_rounds).values() if \
+        refine_rounds else Store(study.store).rows(study.name)
     rows = {(r["spec"]["model"], r["spec"]["task"], r["spec"]["speed"], r["spec"]["spring"]):
-            r for r in Store(study.store).rows(study.name)}
+            r for r in found}
     if target == "table-3.2":
         rows = _recheck_turns(rows, study, workers, scheduler, progress)
     files = Reproduced({"table-3.1": _lane_table, "table-c.1": _lane_table,
