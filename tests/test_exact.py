@@ -151,17 +151,108 @@ def test_thesis_initial_rates_are_implied(data_path):
 
 def test_compiled_code_is_cached_and_survives_corruption(data_path, tmp_path, monkeypatch):
     from nohands.data import cache_dir
+    from nohands.ocp.exact import _key
 
     model = build_model(ModelSpec(rider=parse_model("single-pin")))
     first = interval_functions(model)
     again = interval_functions(model)
     assert not again.compiled and again.constants == first.constants
-    entries = list(cache_dir("casadi").glob("*"))
+    # this model's entries only: other processes (pytest-xdist workers) write into the folder
+    entries = list(cache_dir("casadi").glob(f"{_key(model, 'backward-euler')}.*"))
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
     for entry in entries:
         target = cache_dir("casadi") / entry.name
         target.write_bytes(b"not an archive" if entry.suffix == ".npz" else
                            entry.read_bytes())
+    # The C code and the sparsity patterns are generated again; the compiler is stood in for
+    # by a copy of the library the same code compiled to before (a real compile, 30-60 s, is
+    # tested in test_faults_cache.py and by every first solve of a model).
+    (library,) = (entry for entry in entries if entry.suffix == ".so")
+    compiler = tmp_path / "cc"
+    compiler.write_text('#!/bin/sh\nwhile [ "$#" -gt 0 ]; do\n'
+                        f'  if [ "$1" = -o ]; then cp "{library}" "$2"; exit; fi; shift\n'
+                        'done\nexit 1\n')
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
     rebuilt = interval_functions(model)
     assert rebuilt.compiled
     np.testing.assert_array_equal(rebuilt.hess_rows, first.hess_rows)
+
+
+def _plain(nlp, problem):
+    """The NLP's callbacks recomputed the plain way (mapped CasADi calls on DM, every term
+    evaluated afresh), without the bound buffers and caches of the optimised ones."""
+    from nohands.ocp.objective import _generate
+
+    f = interval_functions(problem.model, problem.solver.method)
+    args = (nlp._known, nlp._constants, problem.interval)
+    columns, cost = nlp._columns, problem.cost
+
+    def terms(free, second):
+        x, y = free[cost._coordinates]
+        e, ex, ey = problem.path.residual(x, y)
+        jet = [ex, ey, *(problem.path.residual_hessian(x, y) if second else [0 * x] * 3)]
+        for term, g, c in zip(cost.terms, cost._generated,
+                              cost.coefficients(problem.weights), strict=True):
+            (first, hessian), *_ = _generate(term, cost.states, cost.inputs)
+            count = cost.nodes - term.span + 1
+            nodes = [slice(j, j + count) for j in range(term.span)]
+            path = g.uses_path
+            inputs = (free[g.variables], np.vstack([e[n] if path else 0 * e[n] for n in nodes]),
+                      np.vstack([np.asarray(d)[n] * path for n in nodes for d in jet]),
+                      problem.interval)
+            yield c, g, [o.full() for o in first.map(count)(*inputs)], hessian.map(count)(
+                *inputs).full()
+
+    def objective(free):
+        return float(sum(c * (problem.interval * float(np.sum(out[0])))
+                         for c, _, out, _ in terms(free, False)))
+
+    def gradient(free):
+        grad = np.zeros(free.size)
+        for c, g, out, _ in terms(free, False):
+            grad += np.bincount(g.grad_index.ravel(),
+                                weights=(problem.interval * c * out[1]).ravel(),
+                                minlength=free.size)
+        return grad
+
+    def constraints(free):
+        res = f.residual.map(nlp.intervals)(free[columns], *args).full()
+        return np.concatenate([res.ravel(), nlp._instance @ free - nlp._values])
+
+    def jacobian(free):
+        jac = f.jacobian.map(nlp.intervals)(free[columns], *args).full()
+        return np.concatenate([jac.ravel(), nlp._instance.data])
+
+    def hessian(free, lagrange, obj_factor):
+        lam = lagrange[:nlp.n_eq * nlp.intervals].reshape(nlp.n_eq, -1)
+        local = f.hessian.map(nlp.intervals)(free[columns], *args, lam).full()
+        parts = [(problem.interval * c * out).ravel() for c, _, _, out in terms(free, True)]
+        cost_values = np.bincount(cost._hess_slots, weights=np.concatenate(parts),
+                                  minlength=len(cost.hessian_structure()[0]))
+        return np.bincount(nlp._hess_slots, minlength=len(nlp.hessianstructure()[0]),
+                           weights=np.concatenate([local.ravel(), obj_factor * cost_values]))
+
+    return dict(objective=objective, gradient=gradient, constraints=constraints,
+                jacobian=jacobian, hessian=hessian)
+
+
+def test_buffered_callbacks_equal_a_plain_recomputation(data_path):
+    """The callbacks (bound buffers, one remembered point) return exactly what a plain
+    recomputation does, in any order of calls and points, so IPOPT takes the same steps."""
+    problem = _problems("thesis-2025", "backward-euler", 25, backends=("exact",))["exact"]
+    nlp, plain = problem.nlp, _plain(problem.nlp, problem)
+    rng = np.random.default_rng(6)
+    base = initial_guess(problem, "path")
+    points = [base + 0.05 * rng.standard_normal(base.size) for _ in range(3)]
+    lagrange = rng.standard_normal(nlp.n_eq * nlp.intervals + len(nlp._values))
+    order = ["objective", "gradient", "hessian", "constraints", "jacobian", "gradient",
+             "objective", "hessian", "hessian", "objective"]
+    with problem.weighted({"tracking": 7.0}):
+        for step, name in enumerate(order * 2):
+            free = points[step % len(points) if step % 4 else 0].copy()
+            args = (free, lagrange, 0.3 + step) if name == "hessian" else (free,)
+            found, expected = getattr(nlp, name)(*args), plain[name](*args)
+            np.testing.assert_array_equal(found, expected, err_msg=f"{step}: {name}")
+            if name in ("constraints", "jacobian", "hessian"):  # fresh arrays each call
+                assert not np.shares_memory(found, getattr(nlp, name)(*args))

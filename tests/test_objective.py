@@ -134,7 +134,7 @@ def test_weights_are_checked():
 # path guess. They depend on the model and the task: a change of either moves them.
 RECORDED = {"J": 9.617508419237781, "g_dot_v": 1.7075258121421075,
             "vHv": 20.121650562873313, "g_norm": 2.233367989218107,
-            "H_fro": 2.2016391964255746, "optimum": 3.446806547340845, "iterations": 26}
+            "H_fro": 2.2016391964255746, "optimum": 1.9678417399839243, "iterations": 12}
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +162,9 @@ def _recorded_point(problem):
 
 def test_thesis_objective_as_recorded(lane_switch):
     """Value, gradient and Hessian as the hand-written objective's to 1e-12 relative; the
-    same IPOPT run: same iteration count, optimum to 1e-10 relative."""
+    same IPOPT run as recorded: same iteration count, optimum to 1e-10 relative (re-recorded
+    with the default profile's corrected yeadon solids; the run was order-dependent before:
+    it inherited IPOPT options that earlier tests had set on the shared problem)."""
     problem = lane_switch
     free, v = _recorded_point(problem)
     weights = problem.default_weights
@@ -174,6 +176,9 @@ def test_thesis_objective_as_recorded(lane_switch):
     for key, value in found.items():
         assert value == pytest.approx(RECORDED[key], rel=1e-12), key
     assert problem.objective(free) == found["J"]
+    for key, value in (("obj_scaling_factor", 1.0), ("mu_init", 0.1),  # a cold, unscaled
+                       ("warm_start_init_point", "no"), ("hessian_approximation", "exact")):
+        problem.nlp.add_option(key, value)  # run, whatever earlier tests set
     _, info = problem.nlp.solve(initial_guess(problem, "path"))
     assert info["status"] == 0
     assert problem.iterations == RECORDED["iterations"]

@@ -29,6 +29,7 @@ from nohands.data import cache_dir
 from nohands.errors import ComputationError
 from nohands.files import content_key, is_sealed, seal
 from nohands.model.build import model_cache_key
+from nohands.ocp.buffers import MappedBuffer
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
@@ -177,19 +178,29 @@ class ExactNLP(cyipopt.Problem):
         known = np.array([problem.known[name] for name in problem.model.known]).reshape(
             -1, nodes)
         self._known = np.vstack([known[:, 1:], known[:, :-1]])
-        self._residual = functions.residual.map(self.intervals)
-        self._jacobian = functions.jacobian.map(self.intervals)
-        self._hessian = functions.hessian.map(self.intervals)
         self.n_eq = functions.residual.size1_out(0)
         k = np.arange(1, nodes)
         state_cols = np.arange(n)[:, None] * nodes
         input_cols = n * nodes + np.arange(m)[:, None] * nodes
         self._columns = np.vstack([state_cols + k, state_cols + k - 1,
                                    input_cols + k, input_cols + k - 1])  # (d, intervals)
+        # bound in/out buffers: CasADi's column-major (rows, intervals) is C-order
+        # (intervals, rows); constants and h are shared by all intervals (not repeated)
+        self._gather = np.ascontiguousarray(self._columns.T)
+        self._v = np.empty(self._gather.shape)
+        self._lam = np.empty((self.intervals, self.n_eq))
+        shared = [np.ascontiguousarray(self._known.T), np.asarray(self._constants, float),
+                  np.array([float(problem.interval)])]
+        self._residual, self._jacobian, self._hessian = (
+            MappedBuffer(f, self.intervals, [self._v, *shared, *extra], shared=(2, 3))
+            for f, extra in ((functions.residual, ()), (functions.jacobian, ()),
+                             (functions.hessian, (self._lam,))))
         rows, self._values = problem.linear_instance_constraints()
         self._instance = rows.tocoo()
         self._jac_structure = self._jacobian_structure(functions)
         self._hess_structure, self._hess_slots = self._hessian_structure(functions)
+        self._dynamics = self.n_eq * self.intervals
+        self._contributions = np.empty(len(self._hess_slots))
         self.lower_bound, self.upper_bound = problem.bound_arrays()
         m_con = self.n_eq * self.intervals + len(self._values)
         super().__init__(n=self.num_free, m=m_con, lb=self.lower_bound,
@@ -221,28 +232,39 @@ class ExactNLP(cyipopt.Problem):
         return self._hess_structure
 
     # --- evaluation --------------------------------------------------------------------------
+    # Each call gathers the intervals' variables into the bound input (no allocation) and
+    # returns a fresh array in the documented order (equation- or entry-major).
     def objective(self, free):
         return self.problem.cost.value(free, self.problem.weights)
 
     def gradient(self, free):
         return self.problem.cost.gradient(free, self.problem.weights)
 
+    def _at(self, free) -> None:
+        np.take(np.asarray(free, dtype=float), self._gather, out=self._v)
+
     def constraints(self, free):
-        residual = self._residual(free[self._columns], self._known,
-                                  self._constants, self.problem.interval).full()
-        return np.concatenate([residual.ravel(), self._instance @ free - self._values])
+        self._at(free)
+        values = np.empty(self._dynamics + len(self._values))
+        values[:self._dynamics].reshape(self.n_eq, -1)[...] = self._residual()[0].T
+        values[self._dynamics:] = self._instance @ free - self._values
+        return values
 
     def jacobian(self, free):
-        values = self._jacobian(free[self._columns], self._known,
-                                self._constants, self.problem.interval).full()
-        return np.concatenate([values.ravel(), self._instance.data])
+        self._at(free)
+        local = self._jacobian()[0]
+        values = np.empty(local.size + len(self._instance.data))
+        values[:local.size].reshape(-1, self.intervals)[...] = local.T
+        values[local.size:] = self._instance.data
+        return values
 
     def hessian(self, free, lagrange, obj_factor):
-        lam = np.asarray(lagrange)[:self.n_eq * self.intervals].reshape(self.n_eq, -1)
-        values = self._hessian(free[self._columns], self._known, self._constants,
-                               self.problem.interval, lam).full()
-        objective = self.problem.cost.hessian_values(free, self.problem.weights)
-        contributions = np.concatenate([values.ravel(), obj_factor * objective])
+        self._at(free)
+        self._lam[...] = np.asarray(lagrange)[:self._dynamics].reshape(self.n_eq, -1).T
+        local, contributions = self._hessian()[0], self._contributions
+        contributions[:local.size].reshape(-1, self.intervals)[...] = local.T
+        np.multiply(obj_factor, self.problem.cost.hessian_values(free, self.problem.weights),
+                    out=contributions[local.size:])
         return np.bincount(self._hess_slots, weights=contributions,
                            minlength=len(self._hess_structure[0]))
 

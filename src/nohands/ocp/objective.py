@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from nohands.errors import InputError
+from nohands.ocp.buffers import MappedBuffer
 
 __all__ = ["Effort", "IntervalTerm", "NodeSymbols", "NodeTerm", "Objective", "SmoothedWork",
            "Term", "TorqueRate", "Tracking", "thesis_terms", "thesis_weights"]
@@ -156,18 +157,23 @@ def thesis_weights(tracking_weight: float) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class _Generated:
-    """One term's mapped CasADi functions of (v, e, jet, h) and the global indices of their
-    outputs: ``gradient`` entries at ``grad_index``, Hessian entries at (``hess_rows``,
+    """One term's CasADi functions of (v, e, jet, h) bound to its input buffers (value and
+    gradient in one evaluation, ``first``; ``hessian``) and the global indices of their
+    outputs: gradient entries at ``grad_index``, Hessian entries at (``hess_rows``,
     ``hess_cols``) (lower triangle), each (entries, evaluations)."""
 
-    value: object
-    gradient: object
-    hessian: object
-    variables: np.ndarray  # (used variables, evaluations): free index of each
+    first: MappedBuffer
+    hessian: MappedBuffer
+    gather: np.ndarray  # (evaluations, used variables): free index of each
     grad_index: np.ndarray
     hess_rows: np.ndarray
     hess_cols: np.ndarray
     uses_path: bool
+
+    @property
+    def variables(self) -> np.ndarray:
+        """(used variables, evaluations): the free index of each."""
+        return self.gather.T
 
 
 def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
@@ -210,8 +216,8 @@ def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
     hess_rows, hess_cols = (np.array(a, dtype=np.int64)
                             for a in hessian.sparsity().get_triplet())
     args = [v, e, jet, h]
-    return ((ca.Function(f"{term.name}_value", args, [phi]),
-             ca.Function(f"{term.name}_gradient", args, [ca.vertcat(*gradient.nonzeros())]),
+    return ((ca.Function(f"{term.name}_first", args,
+                         [phi, ca.vertcat(*gradient.nonzeros())]),
              ca.Function(f"{term.name}_hessian", args, [ca.vertcat(*hessian.nonzeros())])),
             used, grad_rows, hess_rows, hess_cols, bool(through_e))
 
@@ -236,6 +242,8 @@ class Objective:
         columns = np.asarray(columns, dtype=np.int64)
         self.nodes, self.size = columns.shape[0], int(columns.max()) + 1
         self._coordinates = columns[:, [self.states.index(n) for n in PATH_COORDINATES]].T
+        self._point = self._first = self._last_weights = None
+        self._second = False
         self._generated = [self._build(term, columns) for term in self.terms]
         rows = np.concatenate([g.hess_rows.ravel() for g in self._generated])
         cols = np.concatenate([g.hess_cols.ravel() for g in self._generated])
@@ -250,9 +258,11 @@ class Objective:
             raise InputError(f"the objective term {term.name!r} needs {term.span} nodes")
         variables = np.vstack([columns[j:j + count].T for j in range(term.span)])[used]
         a, b = variables[hess_rows], variables[hess_cols]
-        value, gradient, hessian = (f.map(count) for f in functions)
-        return _Generated(value, gradient, hessian, variables, variables[grad_rows],
-                          np.maximum(a, b), np.minimum(a, b), uses_path)
+        inputs = [np.empty((count, len(used))), np.zeros((count, term.span)),
+                  np.zeros((count, JET * term.span)), np.array([self.interval])]
+        first, hessian = (MappedBuffer(f, count, inputs, shared=(3,)) for f in functions)
+        return _Generated(first, hessian, np.ascontiguousarray(variables.T),
+                          variables[grad_rows], np.maximum(a, b), np.minimum(a, b), uses_path)
 
     # --- weights ------------------------------------------------------------------------
     def coefficients(self, weights: Mapping[str, float]) -> np.ndarray:
@@ -267,40 +277,72 @@ class Objective:
                              f"{dict(weights)}")
         return w**2 / np.sum(w**2)
 
+    def _coefficients(self, weights: Mapping[str, float]) -> np.ndarray:
+        """``coefficients``, remembered for the last weights."""
+        key = tuple(weights.items())
+        if self._last_weights is None or self._last_weights[0] != key:
+            self._last_weights = key, self.coefficients(weights)
+        return self._last_weights[1]
+
     # --- evaluation ---------------------------------------------------------------------
-    def _arguments(self, free: np.ndarray, generated: _Generated, span: int, second: bool):
-        x, y = free[self._coordinates]
-        if generated.uses_path:
-            e, ex, ey = self.path.residual(x, y)
-            jet = [ex, ey, *(self.path.residual_hessian(x, y) if second
-                             else (np.zeros_like(x),) * 3)]
-        else:
-            e, jet = np.zeros_like(x), [np.zeros_like(x)] * JET
-        count = self.nodes - span + 1
-        nodes = [slice(j, j + count) for j in range(span)]
-        return (free[generated.variables], np.vstack([e[n] for n in nodes]),
-                np.vstack([np.asarray(d)[n] for n in nodes for d in jet]), self.interval)
+    # One point is remembered: its path residual (second derivatives once asked for: value
+    # and gradient do not read them), each term's value and gradient entries; IPOPT asks for
+    # J and dJ at the same points.
+    def _at(self, free: np.ndarray, second: bool) -> None:
+        """Load ``free`` into every term's inputs (path jet: also second derivatives)."""
+        free = np.asarray(free, dtype=float)
+        if self._point is None or not np.array_equal(free, self._point):
+            self._point = None  # until loaded (a failing path residual leaves none)
+            x, y = free[self._coordinates]
+            self._load(self.path.residual(x, y), 0)
+            for g in self._generated:
+                np.take(free, g.gather, out=g.first.inputs[0])
+            self._point, self._second, self._first = free.copy(), False, None
+        if second and not self._second:
+            x, y = free[self._coordinates]
+            self._load(self.path.residual_hessian(x, y), 3)
+            self._second = True
+
+    def _load(self, parts, start: int) -> None:
+        """The path jet's ``parts`` at every node (e, e_x, e_y: ``start`` 0; e_xx, e_xy, e_yy:
+        3) into the inputs ``e`` and ``jet`` of the terms that use the path."""
+        for g, term in zip(self._generated, self.terms, strict=True):
+            if not g.uses_path:
+                continue
+            _, e, jet, _ = g.first.inputs
+            count = e.shape[0]
+            for j in range(term.span):
+                for i, part in enumerate(parts, start):
+                    target = e[:, j] if i == 0 else jet[:, JET * j + i - 1]
+                    target[...] = np.asarray(part)[j:j + count]
+
+    def _first_order(self, free: np.ndarray):
+        """Each term's values (evaluations, 1) and gradient entries (evaluations, entries)."""
+        self._at(free, False)
+        if self._first is None:
+            self._first = [[o.copy() for o in g.first()] for g in self._generated]
+        return self._first
 
     def term_values(self, free: np.ndarray) -> dict[str, float]:
         """Each term's unweighted ``h sum_k phi_k``."""
-        return {term.name: self.interval * float(np.sum(
-                    g.value(*self._arguments(free, g, term.span, False)).full()))
-                for term, g in zip(self.terms, self._generated, strict=True)}
+        return {term.name: self.interval * float(np.sum(values))
+                for term, (values, _) in zip(self.terms, self._first_order(free),
+                                             strict=True)}
 
     def value(self, free: np.ndarray, weights: Mapping[str, float]) -> float:
         """J of a free vector."""
         parts = self.term_values(free)
-        return float(sum(c * parts[n] for c, n in zip(self.coefficients(weights), self.names,
-                                                       strict=True)))
+        return float(sum(c * parts[n] for c, n in zip(self._coefficients(weights),
+                                                       self.names, strict=True)))
 
     def gradient(self, free: np.ndarray, weights: Mapping[str, float]) -> np.ndarray:
         """dJ/d(free)."""
-        grad = np.zeros(free.size)
-        for c, term, g in zip(self.coefficients(weights), self.terms, self._generated,
-                              strict=True):
-            values = g.gradient(*self._arguments(free, g, term.span, False)).full()
-            grad += np.bincount(g.grad_index.ravel(), weights=(self.interval * c * values).ravel(),
-                                minlength=free.size)
+        grad = np.zeros(np.size(free))
+        for c, g, (_, values) in zip(self._coefficients(weights), self._generated,
+                                     self._first_order(free), strict=True):
+            grad += np.bincount(g.grad_index.ravel(),
+                                weights=(self.interval * c * values.T).ravel(),
+                                minlength=grad.size)
         return grad
 
     def hessian_structure(self) -> tuple[np.ndarray, np.ndarray]:
@@ -309,9 +351,8 @@ class Objective:
 
     def hessian_values(self, free: np.ndarray, weights: Mapping[str, float]) -> np.ndarray:
         """Values for ``hessian_structure``."""
-        parts = [self.interval * c * g.hessian(*self._arguments(free, g, term.span, True)
-                                                ).full().ravel()
-                 for c, term, g in zip(self.coefficients(weights), self.terms, self._generated,
-                                       strict=True)]
+        self._at(free, True)
+        parts = [(self.interval * c * g.hessian()[0].T).ravel()
+                 for c, g in zip(self._coefficients(weights), self._generated, strict=True)]
         return np.bincount(self._hess_slots, weights=np.concatenate(parts),
                            minlength=len(self._hess_structure[0]))
