@@ -304,10 +304,12 @@ def test_rerun_waits_for_a_live_claim(tmp_path):
 @pytest.mark.parametrize("when", ["iterating", "building"])
 def test_solve_sigterm(data_path, tmp_path, when):
     """SIGTERM stops ``nohands solve`` like Ctrl-C: 130 and one line; once IPOPT iterates,
-    the run reached so far is saved."""
+    the run reached so far is saved (the no-counter-steer turn: infeasible under default,
+    docs/tasks.md, so IPOPT is still iterating at iteration 10)."""
     out = tmp_path / "run"
     process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "solve", "--model",
-                                "single-pin", "--task", "turn", "--nodes", "150",
+                                "single-pin", "--task", "turn-no-countersteer", "--nodes",
+                                "150",
                                 "--max-iter", "3000", "--out", str(out)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     seen = []
