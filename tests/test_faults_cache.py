@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from nohands.files import atomic_write, is_sealed, seal
+from nohands.files import atomic_write, is_sealed, locked, seal
 
 SCRIPT = """
 import json, os, shutil, sys
@@ -127,3 +127,28 @@ def test_seal_detects_truncation_and_a_changed_byte(tmp_path):
     assert not is_sealed(files[0]) and not files[0].exists()
     atomic_write(files[1], b"unsealed")
     assert not is_sealed(files[1])  # a file without a seal is not trusted
+
+
+def test_an_entry_being_sealed_is_not_removed_by_another_reader(tmp_path):
+    """A process checking an entry while another has written but not yet sealed it used to
+    find no seal, remove the entry and make the writer fail; under ``locked`` the reader
+    waits for the seal."""
+    import threading
+    import time
+
+    path, written, found = tmp_path / "entry.so", threading.Event(), []
+
+    def writer():
+        with locked(path):
+            atomic_write(path, b"library")
+            written.set()
+            time.sleep(0.3)
+            seal(path)
+
+    thread = threading.Thread(target=writer)
+    thread.start()
+    written.wait()
+    with locked(path):
+        found.append(is_sealed(path))
+    thread.join()
+    assert found == [True] and path.read_bytes() == b"library"

@@ -5,17 +5,22 @@ whole new one, and a failed write leaves no temporary behind). Cache entries are
 ``content_key`` and sealed: ``seal`` writes the entry's size and SHA-256 beside it, last, and
 ``is_sealed`` checks them before the entry is used, so a file cut short (a killed process,
 a full disk) is rebuilt instead of loaded (a truncated shared library crashes the process
-that loads it).
+that loads it). A cache entry is checked, built and sealed inside ``locked``, so that
+processes sharing the cache (sweep workers, parallel tests) neither build one entry twice
+nor remove an entry another process is still sealing.
 """
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_write", "content_key", "is_sealed", "seal", "source_digest"]
+__all__ = ["atomic_write", "content_key", "is_sealed", "locked", "seal", "source_digest"]
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:
@@ -77,3 +82,17 @@ def is_sealed(*paths: str | Path) -> bool:
             path.unlink(missing_ok=True)
             _seal_path(path).unlink(missing_ok=True)
     return good
+
+
+@contextmanager
+def locked(path: str | Path) -> Iterator[None]:
+    """Hold an exclusive lock on the cache entry ``path`` (a ``.lock`` file beside it) in the
+    block; other processes (and other open handles) wait for it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

@@ -21,7 +21,7 @@ from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
-from nohands.files import atomic_write, content_key, is_sealed, seal
+from nohands.files import atomic_write, content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
 
 __all__ = ["Simulation", "Simulator"]
@@ -212,10 +212,11 @@ def _code(model):
     key = content_key({"model": model_cache_key(model.spec), "sympy": version("sympy"),
                        "generator": inspect.getsource(_generated)})
     path = cache_dir("simulator") / f"{key}.py"
-    if is_sealed(path):
-        with contextlib.suppress(OSError, SyntaxError, ValueError):
-            return compile(path.read_text(), str(path), "exec")
-    text = _generated(model)
-    atomic_write(path, text)
-    seal(path)
+    with locked(path):
+        if is_sealed(path):
+            with contextlib.suppress(OSError, SyntaxError, ValueError):
+                return compile(path.read_text(), str(path), "exec")
+        text = _generated(model)
+        atomic_write(path, text)
+        seal(path)
     return compile(text, str(path), "exec")

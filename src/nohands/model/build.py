@@ -29,7 +29,7 @@ from sympy.physics.mechanics import dynamicsymbols
 from nohands.components import Constant, Variable, registered_joints
 from nohands.config import ModelSpec
 from nohands.data import cache_dir
-from nohands.files import atomic_write, content_key, is_sealed, seal, source_digest
+from nohands.files import atomic_write, content_key, is_sealed, locked, seal, source_digest
 
 __all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
@@ -127,12 +127,14 @@ def build_model(spec: ModelSpec | None = None, cache: bool = True) -> Model:
     """
     spec = spec if spec is not None else ModelSpec()
     path = cache_dir("models") / f"{model_cache_key(spec)}.pkl"
-    if cache and is_sealed(path):
-        model = _load(path)
-        if model is not None:
-            return model
-    data = pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL)
-    if cache:
+    if not cache:
+        return pickle.loads(pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL))
+    with locked(path):
+        if is_sealed(path):
+            model = _load(path)
+            if model is not None:
+                return model
+        data = pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL)
         atomic_write(path, data)
         seal(path)
     return pickle.loads(data)

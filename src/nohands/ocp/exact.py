@@ -27,7 +27,7 @@ from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
-from nohands.files import content_key, is_sealed, seal
+from nohands.files import content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
 from nohands.ocp.buffers import MappedBuffer
 
@@ -115,9 +115,10 @@ def interval_functions(model, method: str = "backward-euler") -> IntervalFunctio
     key = _key(model, method)
     library, patterns = folder / f"{key}.so", folder / f"{key}.npz"
     start, compiled = time.perf_counter(), False
-    if not is_sealed(library, patterns):
-        _generate(model, method, library, patterns)
-        compiled = True
+    with locked(library):
+        if not is_sealed(library, patterns):
+            _generate(model, method, library, patterns)
+            compiled = True
     try:
         with np.load(patterns) as data:
             sparsity = [data[name] for name in ("jr", "jc", "hr", "hc")]
