@@ -92,7 +92,8 @@ def table(rows: list[dict]) -> str:
     converged = [r for r in rows if r.get("converged")]
     exact = [r for r in converged if r.get("hessian") == "exact"]
     warm = [r["wall_s"] for r in rows if not r.get("cold")]
-    summary = (f"\n{len(converged)} of {len(rows)} converged, {len(exact)} with the exact "
+    summary = (f"\n{len(rows)} of {len(cells())} cells run; "
+               f"{len(converged)} of {len(rows)} converged, {len(exact)} with the exact "
                f"Hessian; warm wall time max {max(warm, default=0):.0f} s, "
                f"{sum(w <= 30 for w in warm)} of {len(warm)} within 30 s.\n")
     return head + body + summary
