@@ -7,7 +7,7 @@ equations of motion and compiled code are in the cache). Results go to a JSON-li
 (one line per cell; cells already there are skipped, so an interrupted run resumes) and the
 table to a Markdown file.
 
-Run: ``.venv/bin/python benchmarks/plain_matrix.py [--only TEXT] [--workers N]``
+Run: ``.venv/bin/python benchmarks/plain_matrix.py [--only TEXT] [--skip TEXT] [--workers N]``
 (writes benchmarks/plain_matrix.jsonl and benchmarks/plain_matrix.md).
 """
 from __future__ import annotations
@@ -102,6 +102,7 @@ def table(rows: list[dict]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
+    parser.add_argument("--skip", default="\0", help="skip cells whose text contains this")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--results", type=Path, default=HERE / "plain_matrix.jsonl")
     args = parser.parse_args()
@@ -110,7 +111,8 @@ def main() -> None:
         for line in args.results.read_text().splitlines():
             row = json.loads(line)
             done[(row["model"], row["task"], row["speed_kmh"], row["profile"])] = row
-    todo = [c for c in cells() if c not in done and args.only in " ".join(map(str, c))]
+    todo = [c for c in cells() if c not in done and args.only in " ".join(map(str, c))
+            and args.skip not in " ".join(map(str, c))]
     for model, profile in dict.fromkeys((c[0], c[3]) for c in todo):
         warm_up(model, profile)
 
