@@ -26,6 +26,7 @@ from importlib.metadata import PackageNotFoundError, version
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
 for _name in BLAS_THREADS:
     os.environ.setdefault(_name, "1")
+del _name
 
 try:
     __version__ = version("nohands")

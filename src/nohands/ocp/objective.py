@@ -170,11 +170,6 @@ class _Generated:
     hess_cols: np.ndarray
     uses_path: bool
 
-    @property
-    def variables(self) -> np.ndarray:
-        """(used variables, evaluations): the free index of each."""
-        return self.gather.T
-
 
 def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
     """Value, gradient and lower-triangle Hessian of a term with respect to the variables of
