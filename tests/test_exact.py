@@ -198,7 +198,7 @@ def _plain(nlp, problem):
             count = cost.nodes - term.span + 1
             nodes = [slice(j, j + count) for j in range(term.span)]
             path = g.uses_path
-            inputs = (free[g.variables], np.vstack([e[n] if path else 0 * e[n] for n in nodes]),
+            inputs = (free[g.gather.T], np.vstack([e[n] if path else 0 * e[n] for n in nodes]),
                       np.vstack([np.asarray(d)[n] * path for n in nodes for d in jet]),
                       problem.interval)
             yield c, g, [o.full() for o in first.map(count)(*inputs)], hessian.map(count)(
