@@ -26,6 +26,7 @@ def run(capsys, *argv):
     (("stability", "--rider", "none", "--model", "single-pin"), "needs a rider"),
     (("params", "--profile", "thesis"), "invalid choice: 'thesis'"),
     (("solve-everything",), "invalid choice"),
+    (("solve", "--model", "single-pin", "--guess", "lifted"), "has no nested simpler model"),
 ])
 def test_bad_input_is_one_line(capsys, data_path, argv, message):
     code, out, err = run(capsys, *argv)

@@ -100,4 +100,4 @@ def test_starts_refused_and_cases_without_result_exit_non_zero(tmp_path, monkeyp
     monkeypatch.setattr(module, "Store", FakeStore)
     assert main(["reproduce", "table-3.1", "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "2 of 42 cases gave no result (2 failed)" in err[0]
+    assert len(err) == 1 and "2 of 48 cases gave no result (2 failed)" in err[0]

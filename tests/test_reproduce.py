@@ -8,6 +8,7 @@ import pytest
 from nohands.errors import InputError
 from nohands.studies.reproduce import (
     DURATIONS,
+    EXTRA_MODELS,
     MODELS,
     SPRINGS,
     SPRUNG_LANE_SWITCH,
@@ -59,6 +60,9 @@ def test_lane_table_side_by_side(tmp_path):
     assert body["double-pin"][header.index("not calibrated [km/h]")] == ""
     markdown = (tmp_path / "table.md").read_text()
     assert "+10%" in markdown and "| 120† |" in markdown
+    extra = body[EXTRA_MODELS["seat=pin,torso=spherical,neck=weld"]]  # beyond the thesis
+    assert "not in the thesis" in extra[0] and all(v == "" for v in extra[1:])
+    assert "not in the thesis" in markdown
 
 
 def test_spring_fit_minimum(tmp_path):

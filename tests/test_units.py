@@ -19,7 +19,7 @@ from nohands.cli import _bounds, build_parser, main
 from nohands.errors import InputError
 from nohands.progress import Reporter, cli_logging
 from nohands.studies.study import case_id, case_options, load_study, make_study
-from nohands.units import KINDS, kind_of_unit, parse_quantity, quantity
+from nohands.units import KINDS, kind_of_unit, kmh, parse_quantity, quantity
 
 ROOT = Path(__file__).resolve().parents[1]
 DEG = math.pi / 180
@@ -402,3 +402,11 @@ def test_citation_file():
     assert "MSc" in thesis["thesis-type"] and "Delft" in thesis["institution"]["name"]
     for reference in cff["references"]:
         assert {"type", "title", "authors"} <= set(reference)
+
+
+def test_command_line_speed_is_the_api_speed_to_the_last_bit():
+    # the CLI's 14 km/h and nohands.solve(speed=14 / 3.6) must pose one problem (a 1-ulp
+    # difference sent one start to another optimum): km/h divide, as kmh() does
+    for value in (*range(1, 61), 7.8, 19.5, 15.4):
+        assert quantity(value, "speed", bare="km/h") == kmh(value) == value / 3.6
+        assert quantity(f"{value}km/h", "speed") == value / 3.6

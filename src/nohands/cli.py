@@ -940,6 +940,9 @@ def _print_solution(result, folder) -> None:
     ]
     rows.append(("starts", f"{outcome.starts_converged}/{outcome.starts_tried} converged",
                  _evidence(outcome)))
+    if outcome.lifted_from:
+        rows.append(("start", outcome.strategy, f"the {outcome.lifted_from} optimum (nested "
+                     "model) lifted into this one"))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value:>12}  {unit}")

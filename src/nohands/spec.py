@@ -333,6 +333,10 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
     from nohands.ocp.guess import GUESSES
 
     require_choice("initial guess", o["guess"], GUESSES)
+    if o["guess"] == "lifted":
+        from nohands.ocp.lifted import require_nested
+
+        require_nested(layout)
     if o["ipopt"]:
         _check_ipopt(o["ipopt"])
     task = _task(o)

@@ -27,17 +27,19 @@ _DEG = math.pi / 180.0
 
 @dataclass(frozen=True)
 class _Kind:
-    """A kind of quantity: its SI unit, its units (name -> factor to SI, the first spelling of
-    each is the one messages show), an article for messages and an example."""
+    """A kind of quantity: its SI unit, its units (spellings -> factor to SI, or a (factor,
+    divisor) pair where the API divides, so that ``14km/h`` is ``kmh(14) = 14 / 3.6`` to the
+    last bit; the first spelling of each is the one messages show), an article for messages
+    and an example."""
 
     si: str
-    units: tuple[tuple[tuple[str, ...], float], ...]
+    units: tuple[tuple[tuple[str, ...], float | tuple[float, float]], ...]
     article: str
     example: str
 
 
 KINDS: dict[str, _Kind] = {
-    "speed": _Kind("m/s", ((("m/s",), 1.0), (("km/h", "kmh", "kph"), 1.0 / 3.6)),
+    "speed": _Kind("m/s", ((("m/s",), 1.0), (("km/h", "kmh", "kph"), (1.0, 3.6))),
                    "a", "14km/h or 3.9m/s"),
     "angle": _Kind("rad", ((("rad", "radian", "radians"), 1.0),
                            (("deg", "degree", "degrees", "°"), _DEG)), "an", "30deg"),
@@ -135,7 +137,7 @@ def parse_quantity(text, kind: str | None = None, bare: str | None = None) -> Qu
         if found is None or found[0] != kind:
             raise ValueError(f"{bare!r} is not a unit of {kind}")
         _, shown, factor = found
-        return Quantity(number * factor, kind, shown, number, True)
+        return Quantity(_to_si(number, factor), kind, shown, number, True)
     found = _LOOKUP.get(_key(unit))
     if found is None:
         takes = f": {_a(kind)} takes {unit_names(kind)}" if kind else (
@@ -145,7 +147,14 @@ def parse_quantity(text, kind: str | None = None, bare: str | None = None) -> Qu
     if kind is not None and found_kind != kind:
         raise InputError(f"{text!r} is {_a(found_kind)}, not {_a(kind)} "
                          f"({unit_names(kind)})")
-    return Quantity(number * factor, found_kind, shown, number, False)
+    return Quantity(_to_si(number, factor), found_kind, shown, number, False)
+
+
+def _to_si(number: float, factor) -> float:
+    """``number`` in SI: times ``factor``, or times and divided by a (factor, divisor) pair."""
+    if isinstance(factor, tuple):
+        return number * factor[0] / factor[1]
+    return number * factor
 
 
 def _shown_units():

@@ -48,6 +48,7 @@ class Attempt:
     seed: int = 0
     metrics: dict[str, float] = field(default_factory=dict)
     exact_attempt: dict | None = None
+    lifted_from: dict | None = None  # the lifted guess: the nested model's optimum it lifts
 
     @property
     def converged(self) -> bool:

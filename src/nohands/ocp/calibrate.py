@@ -12,7 +12,7 @@ longitudinal lag, which the objective does not see). See docs/tasks.md ("Calibra
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -90,8 +90,9 @@ def calibrate(problem, first: Attempt, target: float, finish: Callable[[Attempt]
             break
         nearest = min((a for a in history if a.converged), key=lambda a: abs(np.log(
             a.weights[name] / weight)))
-        point = finish(run_ipopt(problem, nearest.free, {**nearest.weights, name: weight},
-                                 warm=nearest))
+        point = finish(replace(run_ipopt(problem, nearest.free, {**nearest.weights,
+                                                                 name: weight}, warm=nearest),
+                               strategy=nearest.strategy, seed=nearest.seed))
         history.append(point)
         reporter.stage(_line(point, name))
         if bracket is None or not point.converged:

@@ -8,7 +8,9 @@ inputs (wind on when present) from the upright start at the mean speed, held aft
 bicycle falls past the roll bound; ``zeros``;
 ``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
 resampled onto the new time grid by fraction of the duration, its rates scaled by the ratio
-of the durations.
+of the durations; ``lifted``: the optimum of the nested simpler model (``nohands.ocp.lifted``:
+spherical torso -> pin torso, combi seat -> pin seat, else the most distal pin welded) on the
+same task, mapped by variable name, the richer model's extra variables zero.
 """
 from __future__ import annotations
 
@@ -16,9 +18,10 @@ import numpy as np
 
 from nohands.errors import ComputationError, InputError
 
-__all__ = ["GUESSES", "initial_guess", "start_strategies"]
+__all__ = ["GUESSES", "RESCUE", "initial_guess", "start_strategies"]
 
-GUESSES = ("path", "simulated", "zeros", "ones", "random", "previous")
+GUESSES = ("path", "simulated", "zeros", "ones", "random", "previous", "lifted")
+RESCUE = ("lifted",)  # tried when no start converged (exact Hessian: before the fallback)
 
 
 def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, int]]:
@@ -31,8 +34,9 @@ def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, i
 
 
 def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
-                  simulator=None) -> np.ndarray:
-    """Free vector for ``problem`` from a guess ``strategy``."""
+                  simulator=None, lifted=None) -> np.ndarray:
+    """Free vector for ``problem`` from a guess ``strategy`` (``lifted``: the nested model's
+    optimum, a ``nohands.ocp.lifted.NestedOptimum``)."""
     nodes, m = problem.nodes, len(problem.input_names)
     if strategy == "zeros":
         return np.zeros(problem.nlp_size)
@@ -51,6 +55,10 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
         if previous is None:
             raise InputError("the 'previous' guess needs a stored solution (--previous RUN)")
         return _resampled(problem, previous)
+    if strategy == "lifted":
+        if lifted is None:
+            raise InputError("the 'lifted' guess needs the nested model's optimum")
+        return _resampled(problem, lifted)
     raise InputError(f"unknown guess {strategy!r}; choose one of {', '.join(GUESSES)}")
 
 

@@ -44,7 +44,9 @@ class Outcome:
     largest constraint violation, the first node the start and dynamics determine, and the
     evidence: how many starts were tried and converged, how many converged at the reported
     weights (``starts_compared``) and reached this optimum (``starts_agreeing``, objective
-    within 1e-6 relative), and the others' largest relative excess (``objective_spread``)."""
+    within 1e-6 relative), and the others' largest relative excess (``objective_spread``);
+    the start the optimum descends from (``strategy``) and, for the lifted guess, the nested
+    model whose optimum it lifted (``lifted_from``)."""
 
     status: int
     status_message: str
@@ -64,6 +66,8 @@ class Outcome:
     starts_compared: int = 0
     starts_agreeing: int = 0
     objective_spread: float = 0.0
+    strategy: str = ""  # the start the reported optimum descends from (e.g. path, lifted)
+    lifted_from: str | None = None  # the lifted start's nested model (e.g. double-pin)
 
     @classmethod
     def from_dict(cls, data: dict) -> Outcome:

@@ -20,7 +20,14 @@ import numpy as np
 from nohands import BLAS_THREADS
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
-from nohands.ocp.guess import initial_guess, start_strategies
+from nohands.ocp.guess import RESCUE, initial_guess, start_strategies
+from nohands.ocp.lifted import (
+    NestedOptimum,
+    cached_optimum,
+    nested_model,
+    nested_spec,
+    require_nested,
+)
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.solution import Outcome, Solution
 from nohands.ocp.starts import (
@@ -53,17 +60,17 @@ def solve(spec: RunSpec | str | None = None, task: str | None = None, *,
 class _Run:
     """One solve in progress: the problem built for a spec and the timings measured."""
 
-    def __init__(self, spec: RunSpec, reporter: Reporter) -> None:
-        self.spec, self.reporter = spec, reporter
+    def __init__(self, spec: RunSpec, reporter: Reporter, fallback: bool = True) -> None:
+        self.spec, self.reporter, self.fallback = spec, reporter, fallback
         self.started = time.perf_counter()
         self.timings: dict[str, float | bool] = {}
         self._simulator = None
         self.previous = None
+        self._lifted: NestedOptimum | None = None
 
     def solve(self) -> Solution:
         self._build()
-        attempts = solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
-                                self._guess, self._finish, self.reporter)
+        attempts = self._solve_starts()
         best, calibration = best_attempt(attempts), None
         if self.spec.objective.target_rms is not None and not best.interrupted:
             best, attempts, calibration = self._calibrated(best, attempts)
@@ -136,11 +143,60 @@ class _Run:
         solver = self.spec.solver
         return start_strategies(solver.guess, solver.starts, solver.seed)
 
-    def _guess(self, strategy: str, seed: int) -> np.ndarray:
+    def _rescue(self) -> list[tuple[str, int]]:
+        """The starts tried when none of ``_starts`` converged: the lifted guess, if the
+        model nests a simpler one and it was not a start already."""
+        tried = {strategy for strategy, _ in self._starts()}
+        rider = self.spec.model.rider
+        return [(strategy, self.spec.solver.seed) for strategy in RESCUE
+                if strategy not in tried and rider is not None and nested_model(rider)]
+
+    def _solve_starts(self) -> list[Attempt]:
+        return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
+                            self._guess, self._finish, self.reporter, self._rescue(),
+                            self.fallback)
+
+    def _guess(self, strategy: str, seed: int) -> np.ndarray | None:
+        """A start's free vector; None for a lifted rescue whose nested model did not
+        converge."""
+        lifted = None
+        if strategy == "lifted":  # the nested solve is not set-up time
+            self.timings.setdefault("setup_s", time.perf_counter() - self.started)
+            chosen = "lifted" in {s for s, _ in self._starts()}
+            lifted = self.lifted(full=chosen and self.fallback)
+            if not (chosen or lifted.summary["converged"] or lifted.interrupted):
+                return None
         guess = initial_guess(self.problem, strategy, seed, self.previous,
-                              self.simulator() if strategy == "simulated" else None)
+                              self.simulator() if strategy == "simulated" else None, lifted)
         self.timings.setdefault("setup_s", time.perf_counter() - self.started)
         return guess
+
+    def lifted(self, full: bool = True) -> NestedOptimum:
+        """The nested model's optimum for the lifted guess (solved on first use, or from
+        this process' cache): by its full default strategy if ``full``, else without the
+        limited-memory fallback (the rescue: a nested model that does not converge with
+        the exact Hessian gives no lifted start, rather than minutes of fallback)."""
+        if self._lifted is None:
+            layout = require_nested(self.spec.model.rider)
+            spec = nested_spec(self.spec, layout)
+            self.reporter.stage(f"  lifted guess: solving the nested model {layout.name} "
+                                "(same task, weights and solver"
+                                f"{'' if full else '; no limited-memory fallback'})")
+            mark = time.perf_counter()
+            self._lifted, cached = cached_optimum(spec, lambda s: _nested_optimum(
+                s, _Prefixed(self.reporter, layout.name), full), full)
+            self.timings.update(lifted_s=time.perf_counter() - mark, lifted_from_cache=cached)
+            found = self._lifted.summary
+            self.reporter.stage(
+                f"  lifted guess: the {layout.name} optimum"
+                f"{' (from this process cache)' if cached else ''}, "
+                f"{'converged' if found['converged'] else 'NOT converged'} "
+                f"({found['iterations']} iterations, {found['hessian']} Hessian, objective "
+                f"{found['objective']:.6g}, energy {found['energy_J']:.4g} J, "
+                f"{self.timings['lifted_s']:.1f} s)")
+            if self._lifted.interrupted:  # stop this solve too, at its first iteration
+                self.problem.stop_requested = True
+        return self._lifted
 
     def _measure(self, problem, free: np.ndarray) -> dict:
         states, inputs = problem.unpack(free)
@@ -151,6 +207,8 @@ class _Run:
                                   rates=problem.model.input_rates)
 
     def _finish(self, attempt: Attempt) -> Attempt:
+        if attempt.strategy == "lifted" and self._lifted is not None:
+            attempt = replace(attempt, lifted_from=dict(self._lifted.summary))
         return with_metrics(self.problem, attempt, self._measure)
 
     def _calibrated(self, best: Attempt, attempts: list[Attempt]
@@ -194,7 +252,8 @@ class _Run:
                 best.converged and abs(best.metrics["rms_m"] - target) <= RMS_TOLERANCE),
             max_constraint_violation=violation, first_node=self.problem.first_node,
             starts_tried=len(attempts), starts_converged=sum(a.converged for a in attempts),
-            **agreement(attempts, best))
+            **agreement(attempts, best), strategy=best.strategy,
+            lifted_from=(best.lifted_from or {}).get("model"))
 
     def _solution(self, best: Attempt, attempts: list[Attempt],
                   calibration: Calibration | None) -> Solution:
@@ -228,6 +287,39 @@ class _Run:
             calibration=tuple(a.summary() for a in calibration.history) if calibration
             else (), versions=_versions(),
             created=datetime.now(UTC).isoformat(timespec="seconds"))
+
+
+class _Prefixed(Reporter):
+    """The nested solve's reports, each stage line marked with its model's name."""
+
+    def __init__(self, outer: Reporter, name: str) -> None:
+        super().__init__(outer.quiet, outer.every, outer.logger)
+        self.prefix = f"  [{name}] "
+
+    def stage(self, text: str) -> None:
+        super().stage(self.prefix + text)
+
+
+def _nested_optimum(spec: RunSpec, reporter: Reporter, fallback: bool = True
+                    ) -> NestedOptimum:
+    """The nested model's best start (its own default strategy and rescue, and with
+    ``fallback`` the limited-memory fallback; no calibration, no verification) on the
+    task's grid."""
+    run = _Run(spec, reporter, fallback)
+    run._build()
+    attempts = run._solve_starts()
+    best, problem = best_attempt(attempts), run.problem
+    states, inputs = problem.unpack(best.free)
+    summary = {"model": spec.model.name, "converged": best.converged,
+               "status_message": best.status_message, "iterations": best.iterations,
+               "hessian": best.hessian, "objective": best.objective,
+               "strategy": best.strategy, "starts_tried": len(attempts),
+               "solve_s": sum(a.solve_s for a in attempts),
+               "wall_s": time.perf_counter() - run.started,
+               "energy_J": best.metrics.get("energy_J"), "rms_m": best.metrics.get("rms_m"),
+               "lifted_from": (best.lifted_from or {}).get("model"), "fallback": fallback}
+    return NestedOptimum(spec.model.name, problem.times, states, tuple(problem.state_names),
+                         inputs, tuple(problem.input_names), summary, best.interrupted)
 
 
 def _compile_note(model, solver) -> str:

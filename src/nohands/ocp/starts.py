@@ -5,7 +5,9 @@ fallback is kept for when no guess converged with the exact Hessian: then guess 
 one whose exact attempt ended nearest to feasible first, until one converges (a failed exact
 solve usually means a poor guess, and the fallback costs far more than the other guesses;
 Triple-Combi, 8 km/h, thesis-2025: the path guess's re-solve failed after 510 s, the simulated
-one's converged in 121 s). See docs/tasks.md ("Backends").
+one's converged in 121 s). Before that fallback, the rescue starts (the ``lifted`` guess, a
+nested simpler model's optimum, when the model has one) are tried with the problem's Hessian:
+they cost one solve of a smaller model, the fallback minutes. See docs/tasks.md ("Backends").
 """
 from __future__ import annotations
 
@@ -30,23 +32,44 @@ def describe(attempt: Attempt) -> str:
 
 
 def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, float],
-                 guess: Callable[[str, int], np.ndarray], finish: Callable[[Attempt], Attempt],
-                 reporter) -> list[Attempt]:
+                 guess: Callable[[str, int], np.ndarray | None],
+                 finish: Callable[[Attempt], Attempt],
+                 reporter, rescue: list[tuple[str, int]] = (), fallback: bool = True
+                 ) -> list[Attempt]:
     """One attempt per (strategy, seed) in ``starts``; ``guess`` makes the free vector of a
-    start and ``finish`` adds metrics to an attempt."""
+    start (None: a rescue start that is not available) and ``finish`` adds metrics to an
+    attempt. If none converged, the ``rescue`` starts one by one until one converges, then
+    (exact Hessian, if ``fallback``) the limited-memory fallback."""
     done, guesses = [], []
-    for strategy, seed in starts:
+
+    def attempt_from(strategy: str, seed: int) -> Attempt | None:
         reporter.stage(f"  solving from the {strategy} guess"
                        f"{f' (seed {seed})' if strategy == 'random' else ''}"
                        f" at w_t {weights['tracking']:.6g}")
-        guesses.append(guess(strategy, seed))
-        attempt = finish(replace(run_ipopt(problem, guesses[-1], weights), strategy=strategy,
+        free = guess(strategy, seed)
+        if free is None:
+            reporter.stage(f"    no {strategy} guess: skipped")
+            return None
+        guesses.append(free)
+        attempt = finish(replace(run_ipopt(problem, free, weights), strategy=strategy,
                                  seed=seed))
         reporter.stage(describe(attempt))
         done.append(attempt)
-        if attempt.interrupted:
+        return attempt
+
+    for strategy, seed in starts:
+        if attempt_from(strategy, seed).interrupted:
             return done
-    if problem.hessian == "exact" and not any(a.converged for a in done):
+    for strategy, seed in rescue:
+        if any(a.converged for a in done):
+            break
+        reporter.stage(f"  no start converged: trying the {strategy} guess before the "
+                       "limited-memory fallback" if fallback and problem.hessian == "exact" else
+                       f"  no start converged: trying the {strategy} guess")
+        attempt = attempt_from(strategy, seed)
+        if attempt is not None and attempt.interrupted:
+            return done
+    if fallback and problem.hessian == "exact" and not any(a.converged for a in done):
         for k in sorted(range(len(done)), key=lambda k: done[k].infeasibility):
             done[k] = finish(_fall_back(problem, guesses[k], done[k], reporter))
             reporter.stage(describe(done[k]))

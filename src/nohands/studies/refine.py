@@ -15,7 +15,8 @@ Neighbours of a case: the cases of the study that differ from it only in one of
 ``ORDERED_KEYS``, by one step of that key's sorted values (a speed with the duration it
 labels counts as the speed), or only in the model, by one link
 of the upper body (Single, Double, Triple with the same seat) or by the seat (Pin, Combi
-with the same links).
+with the same links), or any model and the simpler one it nests (``nohands.ocp.lifted``:
+a spherical torso and the pin torso).
 """
 from __future__ import annotations
 
@@ -31,8 +32,22 @@ LINKS = ("single", "double", "triple")
 SEATS = ("pin", "combi")
 
 
+def _nests(a: str, b: str) -> bool:
+    """Whether model ``a`` nests ``b`` (``nohands.ocp.lifted``)."""
+    from nohands.config import parse_model
+    from nohands.errors import InputError
+    from nohands.ocp.lifted import nested_model
+
+    try:
+        return nested_model(parse_model(a)) == parse_model(b)
+    except InputError:
+        return False
+
+
 def _model_step(a: str, b: str) -> bool:
-    """Whether thesis models ``a`` and ``b`` are one nesting step apart."""
+    """Whether models ``a`` and ``b`` are one nesting step apart."""
+    if _nests(a, b) or _nests(b, a):
+        return True
     try:
         (la, sa), (lb, sb) = (name.split("-") for name in (a, b))
     except ValueError:

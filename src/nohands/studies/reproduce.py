@@ -5,7 +5,9 @@ a CSV table with our value, the thesis value and the relative difference per cel
 thesis-like figure. Multi-start is on by default (the thesis' own results suffered from local
 minima). Targets: ``table-3.1`` (energy, double lane switch), ``table-c.1`` (average torque,
 same runs), ``table-3.2`` (90 deg turn with and without counter-steering), ``crosswind``,
-``sprung-lane-switch``, ``sprung-crosswind``, ``stability``, and ``all``.
+``sprung-lane-switch``, ``sprung-crosswind``, ``stability``, and ``all``. Tables 3.1 and C.1
+also carry rows for models beyond the thesis (``EXTRA_MODELS``, labelled as such, no thesis
+value).
 """
 from __future__ import annotations
 
@@ -19,12 +21,15 @@ from nohands.studies.refine import refine
 from nohands.studies.store import Store
 from nohands.studies.study import make_study, run_study
 
-__all__ = ["TARGETS", "Reproduced", "reproduce"]
+__all__ = ["EXTRA_MODELS", "TARGETS", "Reproduced", "reproduce"]
 
 SPEEDS = (8.0, 10.0, 12.0, 14.0, 16.0, 19.5)  # km/h
 DURATIONS = {8.0: 14.0, 10.0: 11.0, 12.0: 9.2, 14.0: 7.8, 16.0: 6.9, 19.5: 5.7}  # s
 MODELS = ("single-pin", "double-pin", "triple-pin", "single-combi", "double-combi",
           "triple-combi", "single-torso")
+EXTRA_MODELS = {  # lane-switch rows beyond the thesis: model -> label in the tables
+    "seat=pin,torso=spherical,neck=weld": "pin seat, spherical torso (not in the thesis)",
+}
 TABLE_3_1 = {  # energy [J], thesis Table 3.1
     "single-pin": (11.75, 8.46, 7.40, 6.16, 7.37, 13.85),
     "double-pin": (21.39, 12.97, 11.29, 6.97, 10.93, 19.31),
@@ -69,7 +74,8 @@ def _studies(target: str, profile: str, starts: int, store: Path):
     unit = {"speed_unit": "km/h"}  # the thesis' speeds; the stores' case ids stay as they were
     lane = [{"when": {"speed": v}, "duration": d} for v, d in DURATIONS.items()]
     if target in ("table-3.1", "table-c.1"):
-        return make_study("lane-switch", {"model": list(MODELS), "speed": list(SPEEDS)},
+        return make_study("lane-switch", {"model": [*MODELS, *EXTRA_MODELS],
+                                          "speed": list(SPEEDS)},
                           {**common, "task": "lane-switch", "rms": 0.10}, lane, store, **unit)
     if target == "table-3.2":
         return make_study("turn", {"model": list(TABLE_3_2), "task": list(TASKS_3_2)},
@@ -239,9 +245,9 @@ def _lane_table(rows, folder, target):
     header = ["model"] + [h for v in SPEEDS for h in (f"{v:g} km/h", "thesis", "diff")] + [
         "not calibrated [km/h]"]
     table, curves = [], {}
-    for model in MODELS:
-        cells, ours_line = [model], []
-        for v, theirs in zip(SPEEDS, thesis[model], strict=True):
+    for model in (*MODELS, *EXTRA_MODELS):
+        cells, ours_line = [EXTRA_MODELS.get(model, model)], []
+        for v, theirs in zip(SPEEDS, thesis.get(model, (None,) * len(SPEEDS)), strict=True):
             ours = _value(rows.get((model, "lane-switch", v, 0.0)), key)
             cells += [ours, theirs, _relative(ours, theirs)]
             ours_line.append(ours)
@@ -253,7 +259,8 @@ def _lane_table(rows, folder, target):
     title = "Table 3.1: energy" if key == "energy_J" else "Table C.1: average torque"
     files = _write(folder, f"{title} [{unit}], double lane switch, RMS 0.10 m", header,
                    table, "Ours (converged cases only), the thesis' value and the relative "
-                   f"difference. Durations as in the thesis. {MISSED_NOTE}")
+                   f"difference. Durations as in the thesis. {MISSED_NOTE} Rows marked 'not "
+                   "in the thesis' are models the thesis did not solve (no thesis value).")
     files.append(_lane_figure(curves, thesis, key, unit, folder / "figure.png"))
     return files
 
@@ -264,11 +271,12 @@ def _lane_figure(curves, thesis, key, unit, path):
     from nohands.plots import _save
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, model in enumerate(MODELS):
+    for i, model in enumerate((*MODELS, *EXTRA_MODELS)):
         ours = [np.nan if v is None else v for v in curves[model]]
-        theirs = [np.nan if v is None else v for v in thesis[model]]
-        ax.plot(SPEEDS, ours, "-o", color=f"C{i}", label=model)
-        ax.plot(SPEEDS, theirs, "--x", color=f"C{i}", alpha=0.6)
+        ax.plot(SPEEDS, ours, "-o", color=f"C{i}", label=EXTRA_MODELS.get(model, model))
+        if model in thesis:
+            theirs = [np.nan if v is None else v for v in thesis[model]]
+            ax.plot(SPEEDS, theirs, "--x", color=f"C{i}", alpha=0.6)
     ax.set_xlabel("speed [km/h]")
     ax.set_ylabel(f"{'energy' if key == 'energy_J' else 'average torque'} [{unit}]")
     ax.set_title("Double lane switch (solid: nohands, dashed: thesis)", fontsize=10)
