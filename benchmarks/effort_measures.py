@@ -5,14 +5,13 @@ API of ``nohands solve --model M --task lane-switch --speed 14 --rms 0.10 --obje
 (default profile, exact backend, one start), run in its own process. Every cell reports every
 measure, unsmoothed (docs/tasks.md, "Effort measures"): squared torque ``sum r^2 dt``, work
 ``energy_J = sum |r omega| dt`` and the mean squared torque rate; the models are ranked by
-the measure the cell minimised, among the cells that converged and reached the RMS. The
-smoothing gap of ``work`` cells is the smoothed term minus the exact work on the objective's
-quadrature (``h`` over all nodes). Results go to a JSON-lines file (one line per cell; cells
-already there are skipped, so an interrupted run resumes) and the table to a Markdown file.
+the measure the cell minimised, among the cells that converged and reached the RMS. Results
+go to a JSON-lines file (one line per cell; cells already there are skipped, so an
+interrupted run resumes) and the table to a Markdown file.
 
 Run: ``nice -n 10 .venv/bin/python benchmarks/effort_measures.py [--only TEXT] [--max-iter
 N]`` (writes benchmarks/effort_measures.jsonl and benchmarks/effort_measures.md); the recorded
-result: ``--only "torque "``, ``--only torque-rate`` and ``--only "work " --max-iter 300``.
+result: ``--only "torque "``, ``--only torque-rate`` and ``--only "work "``.
 """
 from __future__ import annotations
 
@@ -26,8 +25,6 @@ import tempfile
 import time
 from datetime import date
 from pathlib import Path
-
-import numpy as np
 
 MODELS = ("single-pin", "single-combi", "double-pin", "double-combi", "triple-pin",
           "triple-combi", "single-torso")
@@ -56,23 +53,6 @@ def command(measure: str, model: str, out: str, max_iter: int | None) -> list[st
             *([] if max_iter is None else [str(max_iter)])]
 
 
-def smoothing_gap(folder: Path) -> float:
-    """Smoothed work term minus the exact work, both ``h sum_k`` over all nodes [J]."""
-    from nohands.ocp.metrics import declared_rates
-    from nohands.ocp.objective import WORK_SMOOTHING
-
-    rates = declared_rates()
-    with np.load(folder / "arrays.npz") as arrays:
-        times, states, inputs = arrays["times"], arrays["states"], arrays["inputs"]
-        state_names = [str(n) for n in arrays["state_names"]]
-        input_names = [str(n) for n in arrays["input_names"]]
-    h = times[1] - times[0]
-    power = np.column_stack([inputs[:, j] * states[:, state_names.index(rates[name])]
-                             for j, name in enumerate(input_names)])
-    smoothed = np.sqrt(power**2 + WORK_SMOOTHING**2) - WORK_SMOOTHING
-    return float(h * np.sum(smoothed - np.abs(power)))
-
-
 def run_cell(cell, max_iter: int | None) -> dict:
     measure, model = cell
     with tempfile.TemporaryDirectory() as out:
@@ -96,8 +76,6 @@ def run_cell(cell, max_iter: int | None) -> dict:
                    tracking_weight=outcome["tracking_weight"], rms_m=metrics["rms_m"],
                    ipopt_s=round(data["timings"]["solve_s"], 1),
                    **{key: metrics[key] for key, _ in OWN.values()})
-        if measure == "work":
-            row["work_smoothing_gap_J"] = smoothing_gap(Path(out))
         return row
 
 
@@ -200,17 +178,13 @@ def write(rows: dict) -> None:
               "(= `nohands solve --model M --task lane-switch --speed 14 --rms 0.10 "
               "--objective X`; exact backend, one start). {done} of {total} cells run. "
               "Iterations: the reported solve's, in brackets every start and calibration "
-              "step. Own value: the unsmoothed measure the cell minimised. Work is "
-              "`energy_J` (sum |r omega| dt, Eq. 2.9b). A cell run with an iteration limit "
-              "(`--max-iter N`) says so in its status (the `work` cells: `--max-iter 300`, "
-              "which caps the limited-memory fallback after the 150 exact-Hessian "
-              "iterations). Other helpers' solves shared the machine.\n\n").format(
+              "step. Own value: the measure the cell minimised. Work is `energy_J` (sum "
+              "|r omega| dt, Eq. 2.9b), minimised with each power split into positive and "
+              "negative parts (docs/tasks.md, \"Effort measures\"). A cell run with an "
+              "iteration limit (`--max-iter N`) says so in its status. Other solves shared "
+              "the machine.\n\n").format(
         done=len(rows), total=len(cells()))
-    gaps = [f"{r['model']} {r['work_smoothing_gap_J']:.2g}" for (m, _), r in rows.items()
-            if m == "work" and "work_smoothing_gap_J" in r]
-    note = ("\nWork smoothing (epsilon 1e-3 W): smoothed term minus exact work at the "
-            f"reported point [J]: {', '.join(gaps)}.\n" if gaps else "")
-    (HERE / "effort_measures.md").write_text(header + table(rows) + ranking(rows) + note)
+    (HERE / "effort_measures.md").write_text(header + table(rows) + ranking(rows))
 
 
 if __name__ == "__main__":

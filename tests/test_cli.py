@@ -27,6 +27,8 @@ def run(capsys, *argv):
     (("params", "--profile", "thesis"), "invalid choice: 'thesis'"),
     (("solve-everything",), "invalid choice"),
     (("solve", "--model", "single-pin", "--guess", "lifted"), "has no nested simpler model"),
+    (("solve", "--model", "single-pin", "--speed", "14", "--nodes", "20", "--backend", "opty",
+      "--objective", "work"), "the work effort measure needs the exact backend"),
 ])
 def test_bad_input_is_one_line(capsys, data_path, argv, message):
     code, out, err = run(capsys, *argv)

@@ -194,7 +194,7 @@ def _plain(nlp, problem):
         jet = [ex, ey, *(problem.path.residual_hessian(x, y) if second else [0 * x] * 3)]
         for term, g, c in zip(cost.terms, cost._generated,
                               cost.coefficients(problem.weights), strict=True):
-            (first, hessian), *_ = _generate(term, cost.states, cost.inputs)
+            (first, hessian), *_ = _generate(term, cost.states, cost.inputs, cost.splits)
             count = cost.nodes - term.span + 1
             nodes = [slice(j, j + count) for j in range(term.span)]
             path = g.uses_path

@@ -18,7 +18,7 @@ from nohands.analysis.seatfit import read_markers
 from nohands.cli import main
 from nohands.config import SolverSpec
 from nohands.errors import InputError
-from nohands.ocp.attempt import EXACT_MAX_ITER, _iteration_limit
+from nohands.ocp.attempt import EXACT_MAX_ITER, SPLIT_MAX_ITER, _iteration_limit
 from nohands.ocp.solution import Solution
 from nohands.ocp.tasks import load_task
 from nohands.spec import LIMITS, run_spec
@@ -380,11 +380,15 @@ def test_the_corpus_is_large():
 
 def test_user_max_iter_wins_over_the_attempt_limits():
     def problem(options):
-        return SimpleNamespace(solver=SolverSpec(max_iter=3000, options=options))
+        return SimpleNamespace(solver=SolverSpec(max_iter=3000, options=options), splits=splits)
 
+    splits = ()
     assert _iteration_limit(problem((("max_iter", 2),)), "exact", False) == 2
     assert _iteration_limit(problem((("max_iter", 5000),)), "limited-memory", True) == 5000
     assert _iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
+    splits = (("positive_power_seat_torque", "negative_power_seat_torque", "seat_torque",
+               "seat_lean_rate"),)  # the work measure's exact solves may take longer
+    assert _iteration_limit(problem(()), "exact", False) == SPLIT_MAX_ITER
 
 
 def test_equal_grid_values_are_one_case():

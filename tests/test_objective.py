@@ -19,11 +19,10 @@ from nohands.ocp.attempt import run_ipopt
 from nohands.ocp.guess import initial_guess
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.objective import (
-    WORK_SMOOTHING,
     Effort,
     EffortMeasure,
     Objective,
-    SmoothedWork,
+    SplitWork,
     TorqueRate,
     Tracking,
     thesis_terms,
@@ -40,16 +39,20 @@ INPUTS = ("steer_torque", "seat_torque")
 NODES, H = 9, 0.05
 
 
+SPLITS = ("positive_power_steer_torque", "negative_power_steer_torque")
+
+
 def _objective(terms, path):
-    """A small grid, node-major layout (not the problem's: the objective takes any)."""
-    width = len(STATES) + len(INPUTS)
+    """A small grid, node-major layout (not the problem's: the objective takes any), with
+    the steer torque's power split (what SplitWork reads) after the inputs."""
+    width = len(STATES) + len(INPUTS) + len(SPLITS)
     columns = np.arange(NODES * width).reshape(NODES, width)
-    return Objective(terms, path, H, STATES, INPUTS, columns)
+    return Objective(terms, path, H, STATES, INPUTS, columns, SPLITS)
 
 
 def _point(path, seed=1):
     rng = np.random.default_rng(seed)
-    values = rng.standard_normal((NODES, len(STATES) + len(INPUTS)))
+    values = rng.standard_normal((NODES, len(STATES) + len(INPUTS) + len(SPLITS)))
     if isinstance(path, Turn):  # before, on and after the arc
         values[:, 0] = np.linspace(2.0, 14.0, NODES) + 0.2 * values[:, 0]
         values[:, 1] = np.linspace(-0.5, 9.0, NODES) + 0.2 * values[:, 1]
@@ -86,7 +89,7 @@ def test_tracking_and_effort(path):
     e = path.residual(values[:, 0], values[:, 1])[0]
     weights = thesis_weights(3.0)
     tracking = 9.0 / 10.0  # W = w_t^2 / (w_t^2 + 1)
-    expected = H * (tracking * np.sum(e**2) + (1 - tracking) * np.sum(values[:, 4:]**2))
+    expected = H * (tracking * np.sum(e**2) + (1 - tracking) * np.sum(values[:, 4:6]**2))
     assert objective.value(free, weights) == pytest.approx(expected, rel=1e-14)
     _check_derivatives(objective, free, weights)
 
@@ -94,24 +97,25 @@ def test_tracking_and_effort(path):
 def test_torque_rate():
     objective = _objective((TorqueRate(),), LaneSwitch())
     free, values = _point(LaneSwitch(), 2)
-    expected = np.sum(np.diff(values[:, 4:], axis=0)**2) / H  # sum (r_k - r_k-1)^2 / h
+    expected = np.sum(np.diff(values[:, 4:6], axis=0)**2) / H  # sum (r_k - r_k-1)^2 / h
     assert objective.value(free, {"torque_rate": 1.0}) == pytest.approx(expected, rel=1e-13)
     _check_derivatives(objective, free, {"torque_rate": 1.0})
 
 
-def test_smoothed_work():
-    epsilon = 0.3
-    term = SmoothedWork({"steer_torque": "steer_rate"}, epsilon)
+def test_split_work():
+    term = SplitWork({"steer_torque": "steer_rate"})
+    assert term.splits == ((*SPLITS, "steer_torque", "steer_rate"),)
     objective = _objective((term,), LaneSwitch())
     free, values = _point(LaneSwitch(), 3)
-    expected = H * np.sum(np.sqrt((values[:, 4] * values[:, 3])**2 + epsilon**2) - epsilon)
+    expected = H * np.sum(values[:, 6] + values[:, 7])  # h sum (p+ + p-)
     assert objective.value(free, {"work": 2.0}) == pytest.approx(expected, rel=1e-14)
     _check_derivatives(objective, free, {"work": 2.0})
+    assert objective.hessian_values(free, {"work": 1.0}).size == 0  # linear
 
 
 def test_all_terms_together_on_the_turn():
     terms = (*thesis_terms(), TorqueRate(("seat_torque",)),
-             SmoothedWork({"steer_torque": "steer_rate"}, 0.5))
+             SplitWork({"steer_torque": "steer_rate"}))
     objective = _objective(terms, Turn())
     free, _ = _point(Turn(), 4)
     weights = {"tracking": 4.0, "effort": 1.0, "torque_rate": 0.5, "work": 2.0}
@@ -132,7 +136,7 @@ def test_weights_are_checked():
         with pytest.raises(InputError):
             objective.value(free, bad)
     with pytest.raises(InputError, match="neither a state nor an input"):
-        _objective((SmoothedWork({"steer_torque": "roll_rate"}),), LaneSwitch())
+        _objective((TorqueRate(("roll_torque",)),), LaneSwitch())
 
 
 # Recorded with the hand-written objective (CollocationProblem.objective, gradient,
@@ -262,9 +266,10 @@ def test_effort_weights_and_terms():
     assert measure.weights == pytest.approx({"work": 1.0, "torque_rate": 0.1**0.5,
                                              "effort": 2.0}, rel=1e-15)
     terms = measure.terms(INPUTS, {"steer_torque": "steer_rate", "seat_torque": "x"})
-    assert [type(t) for t in terms] == [SmoothedWork, TorqueRate, Effort]
+    assert [type(t) for t in terms] == [SplitWork, TorqueRate, Effort]
     assert terms[0].rates == {"steer_torque": "steer_rate", "seat_torque": "x"}
-    assert terms[0].epsilon == WORK_SMOOTHING
+    assert [t.splits for t in terms[1:]] == [(), ()]
+    terms = (SplitWork({"steer_torque": "steer_rate"}), *terms[1:])  # the grid's split
     objective = _objective((Tracking(), *terms), Turn())
     free, _ = _point(Turn(), 7)
     weights = {"tracking": 3.0, **measure.weights}
@@ -275,21 +280,6 @@ def test_effort_weights_and_terms():
     _check_derivatives(objective, free, weights)
     with pytest.raises(InputError, match="seat_torque has none"):
         measure.terms(INPUTS, {"steer_torque": "steer_rate"})
-
-
-def test_smoothed_work_near_zero_power():
-    """Where the power crosses zero the term stays smooth (curvature 1/epsilon in the
-    power, finite) and below |power| by at most epsilon; derivatives at P = 0 exactly."""
-    term = SmoothedWork({"steer_torque": "steer_rate"}, WORK_SMOOTHING)
-    objective = _objective((term,), LaneSwitch())
-    free, values = _point(LaneSwitch(), 8)
-    values[::2, 3] = 0.0  # steer_rate zero at every other node: no power there
-    free = values.ravel()
-    power = values[:, 4] * values[:, 3]
-    value = objective.term_values(free)["work"]
-    assert H * np.sum(np.abs(power)) - NODES * H * WORK_SMOOTHING <= value <= \
-        H * np.sum(np.abs(power))
-    _check_derivatives(objective, free, {"work": 1.0}, step=1e-7)
 
 
 def test_measure_metrics():
@@ -386,16 +376,60 @@ def test_torque_rate_solve_converges_with_the_exact_hessian(measure_problem):
     assert attempt.iterations < 100
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the smoothed work, "
-                   "|torque x rate|, is bilinear and nearly linear away from zero power: its "
-                   "exact Hessian is indefinite and IPOPT stalls (docs/tasks.md, Effort "
-                   "measures)")
+def test_power_splits_in_the_nlp(measure_problem):
+    """The work measure's power splits: two NLP variables per input and node, bounded below
+    by zero, packed as the power's positive and negative parts; the split rows
+    ``p+ - p- - r omega`` of the constraints, their Jacobian against central differences and
+    their Hessian contribution (``-lambda`` at each (torque, rate) pair)."""
+    problem, nlp = measure_problem, measure_problem.nlp
+    assert problem.split_names == ("positive_power_seat_torque", "negative_power_seat_torque")
+    assert problem.nlp_size == problem.nodes * (len(problem.state_names) + 1 + 2)
+    rng = np.random.default_rng(5)
+    free = initial_guess(problem, "path") + 0.1 * rng.standard_normal(problem.nlp_size)
+    positive, negative, torque, rate = problem.split_columns()[:, 0]
+    power = free[torque] * free[rate]
+    states, inputs = problem.unpack(free)
+    packed = problem.pack(states, inputs)
+    assert np.array_equal(packed[positive], np.maximum(power, 0.0))
+    assert np.array_equal(packed[negative], np.maximum(-power, 0.0))
+    lower, _ = problem.bound_arrays()
+    assert np.all(lower[positive] == 0.0) and np.all(lower[negative] == 0.0)
+    rows = slice(nlp._dynamics, nlp._dynamics + nlp._splits)
+    assert np.array_equal(nlp.constraints(packed)[rows], np.zeros(problem.nodes))
+    assert np.allclose(nlp.constraints(free)[rows], free[positive] - free[negative] - power,
+                       rtol=0, atol=1e-15)
+    jac_rows, jac_cols = nlp.jacobianstructure()
+    jacobian = sparse.coo_matrix((nlp.jacobian(free), (jac_rows, jac_cols)),
+                                 shape=(len(nlp.constraints(free)), free.size)).tocsc()
+    step = 1e-6
+    for column in (*positive[:3], *negative[:3], *torque[:3], *rate[:3]):
+        offset = np.zeros_like(free)
+        offset[column] = step
+        slope = (nlp.constraints(free + offset) - nlp.constraints(free - offset))[rows] / (
+            2 * step)
+        np.testing.assert_allclose(jacobian[rows, column].toarray().ravel(), slope,
+                                   rtol=1e-8, atol=1e-9)
+    lagrange = np.zeros(len(nlp.constraints(free)))
+    lagrange[rows] = rng.standard_normal(problem.nodes)
+    hess_rows, hess_cols = nlp.hessianstructure()
+    hessian = sparse.coo_matrix((nlp.hessian(free, lagrange, 0.0), (hess_rows, hess_cols)),
+                                shape=(free.size,) * 2).toarray()
+    expected = np.zeros_like(hessian)
+    expected[np.maximum(torque, rate), np.minimum(torque, rate)] = -lagrange[rows]
+    np.testing.assert_array_equal(hessian, expected)
+
+
 def test_work_solve_converges_with_the_exact_hessian(measure_problem):
-    """The same lane switch with the work measure: a known limitation (measured: 150
-    exact-Hessian iterations without converging, with either curvature test). Strict: a
-    change that makes it converge shows here."""
+    """The same lane switch with the work measure converges with the exact Hessian (power
+    splits and IPOPT's inertia test; with the smoothed |r omega| it did not in 150
+    iterations, with either curvature test); at the optimum each node's split has one part
+    zero, so the objective's work is the mechanical work."""
     problem = measure_problem
     weights = {"tracking": 20.0, "work": 1.0, "torque_rate": 0.0}
     attempt = run_ipopt(problem, initial_guess(problem, "path"), weights)
     assert attempt.converged and attempt.hessian == "exact", attempt.status_message
+    positive, negative, torque, rate = problem.split_columns()[:, 0]
+    free = attempt.free
+    assert np.max(np.minimum(free[positive], free[negative])) < 1e-6
+    work = problem.interval * np.sum(np.abs(free[torque] * free[rate]))
+    assert problem.cost.term_values(free)["work"] == pytest.approx(work, rel=1e-6)

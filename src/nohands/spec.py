@@ -303,7 +303,7 @@ def _pair(name: str, pair) -> tuple[float, float]:
     return lower, upper
 
 
-def _objective(o: dict, task: TaskSpec) -> ObjectiveSpec:
+def _objective(o: dict, task: TaskSpec, backend: str) -> ObjectiveSpec:
     if o["rms"] is not None and o["tracking_weight"] is not None:
         raise InputError("give either a target RMS (rms) or a tracking weight, not both")
     weight = task.tracking_weight if o["tracking_weight"] is None else o["tracking_weight"]
@@ -316,6 +316,7 @@ def _objective(o: dict, task: TaskSpec) -> ObjectiveSpec:
     from nohands.ocp.objective import EffortMeasure
 
     effort = EffortMeasure.parse(o["objective"])
+    effort.check_backend(backend)
     return ObjectiveSpec((("tracking", float(weight)), *effort.weights.items()), target,
                          effort=effort.text)
 
@@ -357,5 +358,5 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
     if o["previous"] is not None:
         _check_previous(o["previous"])
     given_options = tuple(sorted((k, v) for k, v in given.items() if v is not None))
-    return RunSpec(model, subject, task, _objective(o, task), solver, o["previous"],
+    return RunSpec(model, subject, task, _objective(o, task, solver.backend), solver, o["previous"],
                    given_options)

@@ -23,6 +23,8 @@ CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
 EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way (converged
 # ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
+SPLIT_MAX_ITER = 600  # the same with the work measure's power splits, which need more
+# (Single-Pin lane switch 14 km/h, 396 nodes: 137 iterations at w_t 100, 253 at w_t 10)
 WARM_MAX_ITER = 500  # limited-memory, warm-started: beyond, the weight is out of reach
 # (Single-Pin at 19.5 km/h: 3000 iterations, 546 s, at w_t = 1e5, failed)
 HEADLINE = ("energy_J", "avg_torque_Nm", "rms_m", "rms_geometric_m")
@@ -81,7 +83,8 @@ def _iteration_limit(problem, hessian: str, warm: bool) -> int:
     if "max_iter" in user:
         return int(user["max_iter"])
     if hessian == "exact":
-        return min(problem.solver.max_iter, EXACT_MAX_ITER)
+        return min(problem.solver.max_iter,
+                   SPLIT_MAX_ITER if problem.splits else EXACT_MAX_ITER)
     return min(problem.solver.max_iter, WARM_MAX_ITER if warm else problem.solver.max_iter)
 
 

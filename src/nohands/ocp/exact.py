@@ -165,8 +165,9 @@ class ExactNLP(cyipopt.Problem):
     """The collocation NLP of a ``CollocationProblem`` with exact derivatives.
 
     Free vector as opty's: states (state-major, node-minor), then the inputs in model order.
-    Constraints: the EoM residual of every interval (equation-major), then the problem's
-    linear instance constraints ``rows @ free = values``.
+    Constraints: the EoM residual of every interval (equation-major), the work measure's
+    power splits ``p+ - p- - r omega = 0`` at every node (split-major; none for other
+    measures), then the problem's linear instance constraints ``rows @ free = values``.
     """
 
     def __init__(self, problem, functions: IntervalFunctions) -> None:
@@ -198,12 +199,14 @@ class ExactNLP(cyipopt.Problem):
                              (functions.hessian, (self._lam,))))
         rows, self._values = problem.linear_instance_constraints()
         self._instance = rows.tocoo()
+        self._split = problem.split_columns()  # (positive, negative, input, rate) x (s, N)
+        self._dynamics = self.n_eq * self.intervals
+        self._splits = self._split[0].size
         self._jac_structure = self._jacobian_structure(functions)
         self._hess_structure, self._hess_slots = self._hessian_structure(functions)
-        self._dynamics = self.n_eq * self.intervals
         self._contributions = np.empty(len(self._hess_slots))
         self.lower_bound, self.upper_bound = problem.bound_arrays()
-        m_con = self.n_eq * self.intervals + len(self._values)
+        m_con = self._dynamics + self._splits + len(self._values)
         super().__init__(n=self.num_free, m=m_con, lb=self.lower_bound,
                          ub=self.upper_bound, cl=np.zeros(m_con), cu=np.zeros(m_con))
 
@@ -212,17 +215,19 @@ class ExactNLP(cyipopt.Problem):
         interval = np.arange(self.intervals)
         rows = (f.jac_rows[:, None] * self.intervals + interval).ravel()
         cols = self._columns[f.jac_cols].ravel()
-        offset = self.n_eq * self.intervals
-        return (np.concatenate([rows, self._instance.row + offset]).astype(np.int64),
-                np.concatenate([cols, self._instance.col]).astype(np.int64))
+        split_rows = self._dynamics + np.tile(np.arange(self._splits), 4)
+        offset = self._dynamics + self._splits
+        return (np.concatenate([rows, split_rows, self._instance.row + offset]).astype(np.int64),
+                np.concatenate([cols, self._split.ravel(), self._instance.col]).astype(np.int64))
 
     def _hessian_structure(self, f: IntervalFunctions):
         """Unique lower-triangle entries of the Lagrangian's Hessian, and for each
         contribution (dynamics, then objective) the slot it adds to."""
         a, b = self._columns[f.hess_rows].ravel(), self._columns[f.hess_cols].ravel()
+        r, w = self._split[2].ravel(), self._split[3].ravel()  # -lambda r omega: (r, omega)
         obj_rows, obj_cols = self.problem.cost.hessian_structure()
-        rows = np.concatenate([np.maximum(a, b), obj_rows])
-        cols = np.concatenate([np.minimum(a, b), obj_cols])
+        rows = np.concatenate([np.maximum(a, b), np.maximum(r, w), obj_rows])
+        cols = np.concatenate([np.minimum(a, b), np.minimum(r, w), obj_cols])
         unique, slots = np.unique(rows * self.num_free + cols, return_inverse=True)
         return (unique // self.num_free, unique % self.num_free), slots
 
@@ -246,17 +251,25 @@ class ExactNLP(cyipopt.Problem):
 
     def constraints(self, free):
         self._at(free)
-        values = np.empty(self._dynamics + len(self._values))
+        free = np.asarray(free, dtype=float)
+        split = self._dynamics + self._splits
+        values = np.empty(split + len(self._values))
         values[:self._dynamics].reshape(self.n_eq, -1)[...] = self._residual()[0].T
-        values[self._dynamics:] = self._instance @ free - self._values
+        positive, negative, torque, rate = (free[c].ravel() for c in self._split)
+        values[self._dynamics:split] = positive - negative - torque * rate
+        values[split:] = self._instance @ free - self._values
         return values
 
     def jacobian(self, free):
         self._at(free)
         local = self._jacobian()[0]
-        values = np.empty(local.size + len(self._instance.data))
+        free, split = np.asarray(free, dtype=float), local.size + 4 * self._splits
+        values = np.empty(split + len(self._instance.data))
         values[:local.size].reshape(-1, self.intervals)[...] = local.T
-        values[local.size:] = self._instance.data
+        torque, rate = (free[c].ravel() for c in self._split[2:])
+        values[local.size:split] = np.concatenate([np.ones(self._splits),
+                                                   -np.ones(self._splits), -rate, -torque])
+        values[split:] = self._instance.data
         return values
 
     def hessian(self, free, lagrange, obj_factor):
@@ -264,8 +277,11 @@ class ExactNLP(cyipopt.Problem):
         self._lam[...] = np.asarray(lagrange)[:self._dynamics].reshape(self.n_eq, -1).T
         local, contributions = self._hessian()[0], self._contributions
         contributions[:local.size].reshape(-1, self.intervals)[...] = local.T
+        split = local.size + self._splits
+        contributions[local.size:split] = -np.asarray(lagrange)[
+            self._dynamics:self._dynamics + self._splits]
         np.multiply(obj_factor, self.problem.cost.hessian_values(free, self.problem.weights),
-                    out=contributions[local.size:])
+                    out=contributions[split:])
         return np.bincount(self._hess_slots, weights=contributions,
                            minlength=len(self._hess_structure[0]))
 

@@ -20,7 +20,7 @@ Adding a term: subclass ``NodeTerm`` (``integrand(node, h)``) or ``IntervalTerm`
 (``integrand(previous, current, h)``), give it a ``name``, and pass it with a weight.
 
 Effort measures (docs/tasks.md, "Effort measures"): ``MEASURES`` names the term of each
-(``torque``: ``Effort``, ``work``: ``SmoothedWork``, ``torque-rate``: ``TorqueRate``);
+(``torque``: ``Effort``, ``work``: ``SplitWork``, ``torque-rate``: ``TorqueRate``);
 ``EffortMeasure.parse("work+0.1*torque-rate")`` reads a weighted sum of them, and gives its
 terms and their weights (a coefficient ``a`` is the weight ``sqrt(a)``: weights enter squared).
 """
@@ -38,20 +38,23 @@ import numpy as np
 from nohands.errors import InputError
 from nohands.ocp.buffers import MappedBuffer
 
-__all__ = ["MEASURES", "WORK_SMOOTHING", "Effort", "EffortMeasure", "IntervalTerm", "NodeSymbols",
-           "NodeTerm", "Objective", "SmoothedWork", "Term", "TorqueRate", "Tracking",
-           "thesis_terms", "thesis_weights"]
+__all__ = ["MEASURES", "Effort", "EffortMeasure", "IntervalTerm", "NodeSymbols", "NodeTerm",
+           "Objective", "SplitWork", "Term", "TorqueRate", "Tracking", "thesis_terms",
+           "thesis_weights"]
 
 PATH_COORDINATES = ("x", "y")  # the rear contact, where the path's residual is taken
 JET = 5  # e_x, e_y, e_xx, e_xy, e_yy
 
 
 class NodeSymbols:
-    """CasADi symbols of one node: ``node["steer"]`` (a state or input by name), ``e``."""
+    """CasADi symbols of one node: ``node["steer"]`` (a state, input or power split by
+    name), ``e``. ``inputs`` are the model's (what "all inputs" means to a term)."""
 
-    def __init__(self, states: Sequence[str], inputs: Sequence[str], tag: str = "") -> None:
+    def __init__(self, states: Sequence[str], inputs: Sequence[str], tag: str = "",
+                 splits: Sequence[str] = ()) -> None:
         self.states = {name: ca.SX.sym(f"{name}{tag}") for name in states}
         self.inputs = {name: ca.SX.sym(f"{name}{tag}") for name in inputs}
+        self.splits = {name: ca.SX.sym(f"{name}{tag}") for name in splits}
         self.e = ca.SX.sym(f"e{tag}")
 
     def __getitem__(self, name: str):
@@ -59,13 +62,15 @@ class NodeSymbols:
             return self.states[name]
         if name in self.inputs:
             return self.inputs[name]
+        if name in self.splits:
+            return self.splits[name]
         raise InputError(f"an objective term refers to {name!r}, which is neither a state "
                          "nor an input of the model")
 
     @property
     def vector(self):
-        """States, then inputs, in model order."""
-        return ca.vertcat(*self.states.values(), *self.inputs.values())
+        """States, then inputs, in model order, then the power splits."""
+        return ca.vertcat(*self.states.values(), *self.inputs.values(), *self.splits.values())
 
 
 class Term(ABC):
@@ -73,6 +78,8 @@ class Term(ABC):
 
     name: str
     span: int
+    splits: tuple[tuple[str, str, str, str], ...] = ()  # (positive, negative, input, rate)
+    # variables the problem adds for the term, with p+ - p- = input * rate, p+, p- >= 0
 
     @abstractmethod
     def expression(self, nodes: Sequence[NodeSymbols], h):
@@ -139,34 +146,31 @@ class TorqueRate(IntervalTerm):
         return ca.sum1(ca.vertcat(*(((current[n] - previous[n]) / h)**2 for n in names)))
 
 
-WORK_SMOOTHING = 1e-3  # W, epsilon of SmoothedWork (docs/tasks.md, "Effort measures")
+class SplitWork(NodeTerm):
+    """Mechanical work with each input's power split into its positive and negative parts,
+    ``sum_i (p_i+ + p_i-)`` [W]: ``p_i+`` and ``p_i-`` are variables of the NLP, bounded
+    below by zero and tied to the power by ``p_i+ - p_i- = r_i omega_i`` at every node (the
+    ``splits``, which the problem adds), ``rates`` mapping each input to the speed it works
+    on (e.g. ``steer_torque`` to ``steer_rate``). At an optimum one part of each pair is zero
+    (to IPOPT's barrier parameter), so ``h`` times the term is the work ``|r omega| dt``; the
+    objective is linear and twice differentiable without smoothing."""
 
-
-class SmoothedWork(NodeTerm):
-    """Smoothed absolute power ``sum_i sqrt((r_i omega_i)^2 + epsilon^2) - epsilon`` [W],
-    ``rates`` mapping each input to the speed it works on (e.g. ``steer_torque`` to
-    ``steer_rate``); ``h`` times it is the mechanical work ``|r omega| dt``, low by less than
-    ``epsilon`` per input and node interval (by nearly ``epsilon`` where the power is large,
-    by ``(r omega)^2 / (2 epsilon)`` near zero)."""
-
-    def __init__(self, rates: Mapping[str, str], epsilon: float = WORK_SMOOTHING,
-                 name: str = "work") -> None:
-        if not epsilon > 0:
-            raise InputError(f"the work smoothing must be positive, got {epsilon!r} W")
-        self.rates, self.epsilon, self.name = dict(rates), float(epsilon), name
+    def __init__(self, rates: Mapping[str, str], name: str = "work") -> None:
+        self.rates, self.name = dict(rates), name
+        self.splits = tuple((f"positive_power_{r}", f"negative_power_{r}", r, w)
+                            for r, w in self.rates.items())
 
     def integrand(self, node, h):
-        return ca.sum1(ca.vertcat(*(ca.sqrt((node[r] * node[w])**2 + self.epsilon**2)
-                                    - self.epsilon for r, w in self.rates.items())))
+        return ca.sum1(ca.vertcat(*(node[p] + node[n] for p, n, _, _ in self.splits)))
 
 
-def _work(inputs: Sequence[str], rates: Mapping[str, str]) -> SmoothedWork:
+def _work(inputs: Sequence[str], rates: Mapping[str, str]) -> SplitWork:
     """The work term of ``inputs``, each on its rate (an input without one: InputError)."""
     missing = [name for name in inputs if name not in rates]
     if missing:
         raise InputError(f"the work effort measure needs the rate each input works on; "
                          f"{', '.join(missing)} has none")
-    return SmoothedWork({name: rates[name] for name in inputs})
+    return SplitWork({name: rates[name] for name in inputs})
 
 
 # Each effort measure by name: its term (of the model's inputs and their rates) and the
@@ -217,6 +221,13 @@ class EffortMeasure:
         """Each term's weight, ``sqrt(coefficient)``, by term name."""
         return {MEASURES[name][1]: math.sqrt(c) for name, c in self.parts}
 
+    def check_backend(self, backend: str) -> None:
+        """InputError unless ``backend`` can pose the measure: ``work``'s power splits are
+        variables of the NLP, which only the exact backend adds."""
+        if backend != "exact" and "work" in dict(self.parts):
+            raise InputError("the work effort measure needs the exact backend (its positive "
+                             "and negative power are variables of the NLP)")
+
     def terms(self, inputs: Sequence[str], rates: Mapping[str, str]) -> tuple[Term, ...]:
         """The terms of the model's ``inputs``, ``rates`` mapping each to its speed."""
         return tuple(MEASURES[name][0](tuple(inputs), rates) for name, _ in self.parts)
@@ -259,12 +270,13 @@ class _Generated:
     uses_path: bool
 
 
-def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
+def _generate(term: Term, states: Sequence[str], inputs: Sequence[str],
+              splits: Sequence[str]):
     """Value, gradient and lower-triangle Hessian of a term with respect to the variables of
     its nodes it depends on (``used``: their positions among the nodes' states and inputs),
     the chain rule through e applied; sparsity as indices into ``used``."""
-    span, width = term.span, len(states) + len(inputs)
-    nodes = [NodeSymbols(states, inputs, f"_{j}") for j in range(span)]
+    span, width = term.span, len(states) + len(inputs) + len(splits)
+    nodes = [NodeSymbols(states, inputs, f"_{j}", splits) for j in range(span)]
     h = ca.SX.sym("h")
     phi = term.expression(nodes, h)
     every = ca.vertcat(*(node.vector for node in nodes))
@@ -308,20 +320,22 @@ def _generate(term: Term, states: Sequence[str], inputs: Sequence[str]):
 class Objective:
     """The weighted sum of ``terms`` over a collocation grid.
 
-    ``columns`` (nodes, states + inputs) gives the free-vector index of each node's states
-    then inputs, in the order of ``states`` and ``inputs`` (the problem's layout, e.g. from
-    its ``unpack``); ``path`` gives the tracking residual ``e`` at the rear contact (x, y).
-    Methods take the weights as an argument: a mapping of every term's name to its weight.
+    ``columns`` (nodes, states + inputs + splits) gives the free-vector index of each node's
+    states, inputs and power splits (``SplitWork``'s variables), in the order of ``states``,
+    ``inputs`` and ``splits`` (the problem's layout, e.g. from its ``unpack``); ``path``
+    gives the tracking residual ``e`` at the rear contact (x, y). Methods take the weights
+    as an argument: a mapping of every term's name to its weight.
     """
 
     def __init__(self, terms: Sequence[Term], path, interval: float, states: Sequence[str],
-                 inputs: Sequence[str], columns: np.ndarray) -> None:
+                 inputs: Sequence[str], columns: np.ndarray, splits: Sequence[str] = ()
+                 ) -> None:
         self.terms = tuple(terms)
         self.names = tuple(term.name for term in self.terms)
         if len(set(self.names)) != len(self.names):
             raise InputError(f"objective terms must have distinct names: {self.names}")
         self.path, self.interval = path, float(interval)
-        self.states, self.inputs = tuple(states), tuple(inputs)
+        self.states, self.inputs, self.splits = tuple(states), tuple(inputs), tuple(splits)
         columns = np.asarray(columns, dtype=np.int64)
         self.nodes, self.size = columns.shape[0], int(columns.max()) + 1
         self._coordinates = columns[:, [self.states.index(n) for n in PATH_COORDINATES]].T
@@ -335,7 +349,7 @@ class Objective:
 
     def _build(self, term: Term, columns: np.ndarray) -> _Generated:
         functions, used, grad_rows, hess_rows, hess_cols, uses_path = _generate(
-            term, self.states, self.inputs)
+            term, self.states, self.inputs, self.splits)
         count = self.nodes - term.span + 1
         if count < 1:
             raise InputError(f"the objective term {term.name!r} needs {term.span} nodes")

@@ -50,9 +50,14 @@ __all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]  # conventions re
 # With the exact Hessian, IPOPT's inertia-free curvature test (Chiang and Zavala 2016)
 # avoids the regularisation of nearly every step that the inertia test causes on these
 # problems (e.g. Single-Pin lane switch, default profile: 36 instead of 785 iterations).
+# The work measure's power splits (bilinear p+ - p- = r omega) are the exception: with the
+# curvature test their exact-Hessian solves wander off (Single-Pin lane switch 14 km/h,
+# w_t 100, 396 nodes: infeasibility 27 after 150 iterations), with the inertia test they
+# converge (137 iterations; docs/tasks.md, "Effort measures").
 BACKEND_OPTIONS = {"opty": (("hessian_approximation", "limited-memory"),),
                    "exact": (("hessian_approximation", "exact"),
                              ("neg_curv_test_tol", 1e-10))}
+SPLIT_OPTIONS = (("hessian_approximation", "exact"),)  # exact backend, with power splits
 THESIS_IMPLIED = ("y_rate", "yaw_rate")  # by the velocity constraints, with backward Euler
 THESIS_INITIAL_ZERO = ("x", "y", "yaw", "roll", "rear_wheel", "steer", "front_wheel",
                        "y_rate", "yaw_rate", "roll_rate", "steer_rate")
@@ -90,6 +95,11 @@ class CollocationProblem:
         ) if conventions.reference_bounds else None
         self.bounds = default_bounds(task, model.variables, profile_bounds)
         self.effort = EffortMeasure.parse(effort)
+        self.effort_terms = self.effort.terms(self.input_names, model.input_rates)
+        # the work measure's positive and negative power at each node are NLP variables
+        self.splits = tuple(split for term in self.effort_terms for split in term.splits)
+        self.split_names = tuple(name for p, n, _, _ in self.splits for name in (p, n))
+        self.effort.check_backend(solver.backend)
         self._default_weights = {"tracking": float(task.tracking_weight),
                                  **self.effort.weights}
         self._weights: dict[str, float] | None = None  # set by weighted() for one run
@@ -110,7 +120,8 @@ class CollocationProblem:
             self.nlp = ExactNLP(self, functions)
         options = [("max_iter", solver.max_iter), ("tol", solver.tol),
                    ("linear_solver", "mumps"), ("print_level", 0), ("sb", "yes"),
-                   *BACKEND_OPTIONS[solver.backend], *solver.options]
+                   *(SPLIT_OPTIONS if self.splits else BACKEND_OPTIONS[solver.backend]),
+                   *solver.options]
         for key, value in options:
             self.nlp.add_option(key, value)
         self.hessian = str(dict(options)["hessian_approximation"])
@@ -146,28 +157,51 @@ class CollocationProblem:
 
     # --- layout of the free vector -------------------------------------------------------
     def unpack(self, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States (N, n_states) and inputs (N, n_inputs), in model order."""
-        n, nodes = len(self.state_names), self.nodes
+        """States (N, n_states) and inputs (N, n_inputs), in model order (without the
+        work measure's power splits, which follow them)."""
+        n, m, nodes = len(self.state_names), len(self.input_names), self.nodes
         states = free[:n * nodes].reshape(n, nodes).T
-        inputs = np.empty((nodes, len(self.input_names)))
-        raw = free[n * nodes:].reshape(-1, nodes).T
+        inputs = np.empty((nodes, m))
+        raw = free[n * nodes:(n + m) * nodes].reshape(-1, nodes).T
         inputs[:, self._input_order] = raw
         return states, inputs
 
     def pack(self, states: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-        """Free vector from states (N, n_states) and inputs (N, n_inputs)."""
-        return np.concatenate([np.asarray(states).T.ravel(),
-                               np.asarray(inputs)[:, self._input_order].T.ravel()])
+        """Free vector from states (N, n_states) and inputs (N, n_inputs); the work
+        measure's power splits from them (positive and negative part of each power)."""
+        states, inputs = np.asarray(states), np.asarray(inputs)
+        powers = [inputs[:, self.input_names.index(r)] * states[:, self.state_names.index(w)]
+                  for _, _, r, w in self.splits]
+        splits = [part for power in powers
+                  for part in (np.maximum(power, 0.0), np.maximum(-power, 0.0))]
+        return np.concatenate([states.T.ravel(), inputs[:, self._input_order].T.ravel(),
+                               *splits])
+
+    def split_columns(self) -> np.ndarray:
+        """Free-vector indices (4, splits, N) of each power split's positive part, negative
+        part, input and rate at every node."""
+        nodes, n, m = self.nodes, len(self.state_names), len(self.input_names)
+        start = (n + m) * nodes
+        node = np.arange(nodes)
+        inputs = [self.input_names[i] for i in self._input_order]
+        return np.array([[start + 2 * k * nodes + node, start + (2 * k + 1) * nodes + node,
+                          (n + inputs.index(r)) * nodes + node,
+                          self.state_names.index(w) * nodes + node]
+                         for k, (_, _, r, w) in enumerate(self.splits)],
+                        dtype=np.int64).reshape(-1, 4, nodes).transpose(1, 0, 2)
 
     # --- objective ------------------------------------------------------------------------
     def _objective(self) -> Objective:
         """The objective terms (tracking, then the effort measure's) on this problem's free
         vector."""
-        states, inputs = self.unpack(np.arange(self.nlp_size, dtype=float))
-        terms = (Tracking(), *self.effort.terms(self.input_names, self.model.input_rates))
-        return Objective(terms, tracking_path(self.conventions, self.path),
-                         self.interval, self.state_names,
-                         self.input_names, np.hstack([states, inputs]))
+        index = np.arange(self.nlp_size)
+        states, inputs = self.unpack(index)
+        splits = index[self.nodes * (len(self.state_names) + len(self.input_names)):]
+        return Objective((Tracking(), *self.effort_terms),
+                         tracking_path(self.conventions, self.path), self.interval,
+                         self.state_names, self.input_names,
+                         np.hstack([states, inputs, splits.reshape(-1, self.nodes).T]),
+                         self.split_names)
 
     @property
     def default_weights(self) -> dict[str, float]:
@@ -288,13 +322,16 @@ class CollocationProblem:
     @property
     def nlp_size(self) -> int:
         """Length of the free vector."""
-        return self.nodes * (len(self.state_names) + len(self.input_names))
+        return self.nodes * (len(self.state_names) + len(self.input_names) +
+                             len(self.split_names))
 
     def bound_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bound of every free variable (``+-1e20``: none)."""
         lower, upper = np.full(self.nlp_size, -1e20), np.full(self.nlp_size, 1e20)
-        names = [*self.state_names, *(self.input_names[i] for i in self._input_order)]
-        for name, (low, high) in self.bounds.items():
+        names = [*self.state_names, *(self.input_names[i] for i in self._input_order),
+                 *self.split_names]
+        for name, (low, high) in {**self.bounds, **dict.fromkeys(self.split_names,
+                                                                  (0.0, 1e20))}.items():
             block = slice(names.index(name) * self.nodes, (names.index(name) + 1) * self.nodes)
             lower[block], upper[block] = low, high
         return lower, upper
