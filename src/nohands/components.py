@@ -22,8 +22,8 @@ import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
-__all__ = ["JOINT_CHOICES", "PLACES", "Constant", "Dof", "Input", "Known", "Variable",
-           "joint_class", "joint_classes", "joint_kinds", "register_joint",
+__all__ = ["JOINT_CHOICES", "LEG_KINDS", "PLACES", "Constant", "Dof", "Input", "Known", "Variable",
+           "joint_class", "joint_classes", "joint_kinds", "leg_classes", "register_joint",
            "registered_joints", "unregister_joint"]
 
 INF = math.inf
@@ -49,6 +49,7 @@ class Variable:
     final: float | None = None
     dependent: bool = False
     rate: str | None = None
+    guess: float = 0.0  # where the configuration solver starts (a dependent coordinate)
 
     @property
     def bounded(self) -> bool:
@@ -85,6 +86,7 @@ class Dof:
     input: str | None = None
     input_description: str = ""
     tag: str = ""
+    guess: float = 0.0  # start of the configuration solver (e.g. a bent knee, not a straight one)
 
     @property
     def rate(self) -> str:
@@ -105,7 +107,8 @@ class Dof:
         """The coordinate, the speed and (if actuated) the input of this dof."""
         dependent = self.rate_dependent
         found = [Variable(self.name, "coordinate", self.unit, self.description, owner,
-                          self.lower, self.upper, self.final, self.dependent),
+                          self.lower, self.upper, self.final, self.dependent,
+                          guess=self.guess),
                  Variable(self.rate, "speed", f"{self.unit}/s",
                           f"Rate of change of the {self.description[0].lower()}"
                           f"{self.description[1:]}", owner, dependent=dependent)]
@@ -188,6 +191,25 @@ def joint_classes(rider) -> tuple[tuple[str, type], ...]:
     """(component name, class) of each joint of a ``RiderSpec``, in seat, torso, neck order."""
     return tuple((PLACES[place], joint_class(place, kind))
                  for place, kind in zip(PLACES, rider.joints, strict=True))
+
+
+# --- the legs ---------------------------------------------------------------------------------
+# ``lumped``: no components (the legs' mass and inertia are in the rear frame); ``pedalling``:
+# the hips and legs, component name to class, in state order (the feet held on the pedals).
+LEG_KINDS: dict[str, tuple[tuple[str, str], ...]] = {
+    "lumped": (),
+    "pedalling": (("left_hip", f"{_RIDER}:LeftHip"), ("left_leg", f"{_RIDER}:LeftLeg"),
+                  ("right_hip", f"{_RIDER}:RightHip"), ("right_leg", f"{_RIDER}:RightLeg")),
+}
+
+
+def leg_classes(rider) -> tuple[tuple[str, type], ...]:
+    """(component name, class) of the hips and legs of a ``RiderSpec``, in state order."""
+    found = []
+    for name, path in LEG_KINDS[rider.legs]:
+        module, _, attr = path.partition(":")
+        found.append((name, getattr(importlib.import_module(module), attr)))
+    return tuple(found)
 
 
 def registered_joints() -> tuple[tuple[str, str, type], ...]:

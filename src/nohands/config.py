@@ -9,7 +9,7 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
-from nohands.components import JOINT_CHOICES, joint_class
+from nohands.components import JOINT_CHOICES, LEG_KINDS, joint_class
 from nohands.errors import InputError, require_choice
 
 __all__ = ["BACKENDS", "DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES",
@@ -46,12 +46,16 @@ class RiderSpec:
     seat: str = "pin"
     torso: str = "weld"
     neck: str = "weld"
+    legs: str = "lumped"
 
     def __post_init__(self) -> None:
         for place, kind in (("seat", self.seat), ("torso", self.torso), ("neck", self.neck)):
             if kind not in JOINT_CHOICES[place]:
                 raise InputError(f"a {kind!r} joint is not possible at the {place}; "
                                  f"choose one of {', '.join(JOINT_CHOICES[place])}")
+        if self.legs not in LEG_KINDS:
+            raise InputError(f"unknown legs {self.legs!r}; choose one of "
+                             f"{', '.join(LEG_KINDS)}")
 
     @property
     def joints(self) -> tuple[str, str, str]:
@@ -68,10 +72,11 @@ class RiderSpec:
     @property
     def name(self) -> str:
         """Thesis name of this layout, or its explicit form."""
+        legs = "" if self.legs == "lumped" else f",legs={self.legs}"
         for name, joints in MODEL_NAMES.items():
             if joints == self.joints:
-                return name
-        return f"seat={self.seat},torso={self.torso},neck={self.neck}"
+                return name + legs
+        return f"seat={self.seat},torso={self.torso},neck={self.neck}{legs}"
 
 
 @dataclass(frozen=True)
@@ -110,24 +115,41 @@ class ModelSpec:
 
 
 def parse_model(text: str) -> RiderSpec:
-    """Rider layout from a thesis name or ``seat=..,torso=..,neck=..`` (missing joints weld)."""
+    """Rider layout from a thesis name or ``seat=..,torso=..,neck=..`` (missing joints weld),
+    either followed by ``,legs=lumped|pedalling`` (default lumped), e.g.
+    ``double-combi,legs=pedalling``."""
     name = text.strip().lower()
+    head, sep, tail = name.partition(",")
+    if sep and "=" not in head and head.strip() in MODEL_NAMES:  # thesis name, then options
+        options = _model_options(text, tail, allowed=("legs",))
+        return RiderSpec(*MODEL_NAMES[head.strip()], **options)
     if name in MODEL_NAMES:
         return RiderSpec(*MODEL_NAMES[name])
     if "=" not in name:
         joints = ",".join(f"{place}={'|'.join(kinds)}" for place, kinds in JOINT_CHOICES.items())
         raise InputError(f"unknown model {text!r}; choose one of {', '.join(MODEL_NAMES)} "
                          f"or give joints as {joints}")
-    joints: dict[str, str] = {}
-    for item in name.split(","):
-        place, _, kind = (part.strip() for part in item.partition("="))
-        if place not in JOINT_CHOICES:
-            raise InputError(f"unknown joint {place!r} in model {text!r}; "
-                             "the joints are seat, torso and neck")
-        if place in joints:
-            raise InputError(f"joint {place!r} given twice in model {text!r}")
-        joints[place] = kind
-    return RiderSpec(**{place: joints.get(place, "weld") for place in JOINT_CHOICES})
+    joints = _model_options(text, name, allowed=(*JOINT_CHOICES, "legs"))
+    return RiderSpec(**{place: joints.get(place, "weld") for place in JOINT_CHOICES},
+                     **({"legs": joints["legs"]} if "legs" in joints else {}))
+
+
+def _model_options(text: str, items: str, allowed: tuple[str, ...]) -> dict[str, str]:
+    """``key=value`` items of a model name, each key one of ``allowed`` and given once."""
+    found: dict[str, str] = {}
+    for item in items.split(","):
+        key, sep, value = (part.strip() for part in item.partition("="))
+        if not sep or key not in allowed:
+            legs = f"legs={'|'.join(LEG_KINDS)}"
+            if "seat" in allowed:
+                raise InputError(f"unknown joint {key!r} in model {text!r}; the joints are "
+                                 f"seat, torso and neck (and {legs})")
+            raise InputError(f"unknown option {item.strip()!r} in model {text!r}; after a "
+                             f"model name only {legs} may follow")
+        if key in found:
+            raise InputError(f"joint {key!r} given twice in model {text!r}")
+        found[key] = value
+    return found
 
 
 def parse_speeds(text: str) -> tuple[float, float, int]:

@@ -10,7 +10,12 @@ The rider's upper body is split into three rigid bodies (from yeadon's segments 
   moving rigidly with the upper torso ("arms crossed": they follow the trunk);
 * head: solids s6 and s7 of C, pivoting at the acromion level Ls5.
 
-The legs are not modelled: their mass and inertia are lumped into the rear frame.
+The legs are lumped into the rear frame (mass and inertia, ``legs = lumped``) or, for
+``legs = pedalling``, are two-segment legs on the pedals (``RiderParameters.legs``: per side
+the thigh J1, and the shank j3-j5 with the foot j6-j8 welded to it; the rear frame is then the
+bicycle's own). The bicycle data set has no drivetrain numbers: the cranks are
+``CRANK_LENGTH`` long, turn once per ``GEAR_RATIO`` turns of the rear wheel (44/16 teeth) and
+carry the pedals ``hip_width / 2`` either side of the bicycle's plane (assumptions).
 
 Profiles:
 
@@ -49,7 +54,8 @@ from nohands.data import require_data
 from nohands.errors import InputError
 from nohands.yeadon_fixes import piece_properties
 
-__all__ = ["DESIGN_PARAMETERS", "DesignParameter", "Parameters", "RiderParameters", "Segment",
+__all__ = ["CRANK_LENGTH", "DESIGN_PARAMETERS", "GEAR_RATIO", "DesignParameter", "Leg", "Legs",
+           "Parameters", "RiderParameters", "Segment",
            "check_overrides", "load_parameters", "override_value", "parse_override"]
 
 # yeadon's frame (x left, y backward, z up) to the benchmark frame (x forward, y right, z down).
@@ -65,6 +71,8 @@ JOINT_AXIS_TILT = 0.01  # rad, torso and neck lean axes relative to the body bel
 SHIFT_FACTOR = 6.98  # rad/m, CombiJoint: 40 deg of lean per 10 cm of slide (motion capture)
 JOINT_DAMPING = 10.0  # N m s/rad (thesis App. B)
 GRAVITY = 9.81
+CRANK_LENGTH = 0.17  # m, a common crank length (the data set has no drivetrain numbers)
+GEAR_RATIO = 44 / 16  # rear-wheel turns per crank turn: a 44-tooth ring, a 16-tooth sprocket
 
 
 @dataclass(frozen=True)
@@ -94,6 +102,55 @@ class Segment:
 
 
 @dataclass(frozen=True)
+class Leg:
+    """One leg as symbrim's stick leg with the ankle welded (``legs = pedalling``).
+
+    Masses [kg], lengths [m] (symbrim's: hip to knee, knee to the heel's level, from there
+    along the foot to the pedal point at the toes) and mass-centre distances along the
+    segments from their proximal joint, and central inertias [kg m^2] in the segments' own
+    axes: x forward, y to the right, z from the hip to the knee (thigh) or from the knee to
+    the ankle (shank); the foot lies along the shank's x axis (its yeadon inertia, about the
+    foot's long axis, is turned to it).
+    """
+
+    thigh: Segment
+    shank: Segment
+    foot: Segment
+    l_thigh: float
+    l_thigh_com: float
+    l_shank: float
+    l_shank_com: float
+    l_foot: float
+    l_foot_com: float
+
+    @property
+    def mass(self) -> float:
+        """Mass of the leg [kg]."""
+        return self.thigh.mass + self.shank.mass + self.foot.mass
+
+
+@dataclass(frozen=True)
+class Legs:
+    """Both legs, the cranks that carry their feet and the bottom bracket (benchmark frame).
+
+    ``gear_ratio`` is the rear wheel's angle per crank angle; ``pedal_offset`` the pedals'
+    distance either side of the bicycle's plane of symmetry.
+    """
+
+    left: Leg
+    right: Leg
+    bottom_bracket: tuple[float, float, float]
+    crank_length: float = CRANK_LENGTH
+    pedal_offset: float = 0.0
+    gear_ratio: float = GEAR_RATIO
+
+    @property
+    def mass(self) -> float:
+        """Mass of both legs [kg]."""
+        return self.left.mass + self.right.mass
+
+
+@dataclass(frozen=True)
 class RiderParameters:
     """Rider upper body: three segments, joint locations and joint properties.
 
@@ -118,11 +175,14 @@ class RiderParameters:
     neck_axis_tilt: float = JOINT_AXIS_TILT
     shift_factor: float = SHIFT_FACTOR
     stiffness: dict[str, float] = field(
-        default_factory=lambda: {"seat": 0.0, "torso": 0.0, "neck": 0.0})
+        default_factory=lambda: {"seat": 0.0, "torso": 0.0, "neck": 0.0, "hip": 0.0,
+                                 "knee": 0.0})
     damping: dict[str, float] = field(
         default_factory=lambda: {"seat": JOINT_DAMPING, "torso": JOINT_DAMPING,
-                                 "neck": JOINT_DAMPING})
+                                 "neck": JOINT_DAMPING, "hip": JOINT_DAMPING,
+                                 "knee": JOINT_DAMPING})
     torque_gain: float = 1.0
+    legs: Legs | None = None  # the pedalling legs (their mass is ``Parameters.legs_mass``)
 
     @property
     def mass(self) -> float:
@@ -568,6 +628,9 @@ def _default_rider(human, frame: _Frame, bicycle_bench: dict[str, float],
                                 "legs": frame.segment(human, LEGS)}, masses)
     legs = segments["legs"]
     rear = combine(_benchmark_segment(bicycle_bench, "B"), legs)
+    scale = legs.mass / frame.segment(human, LEGS).mass  # a design override of the legs' mass
+    pedalling = Legs(_leg(human, frame, "J", scale), _leg(human, frame, "K", scale),
+                     tuple(frame.bottom_bracket()), pedal_offset=_widths(human)["hip_width"] / 2)
     rider = RiderParameters(
         lower_torso=segments["lower_torso"], upper_torso=segments["upper_torso"],
         head=segments["head"],
@@ -576,9 +639,48 @@ def _default_rider(human, frame: _Frame, bicycle_bench: dict[str, float],
         neck_point=tuple(frame.point(human.C.solids[2].pos)),
         shoulder_point=tuple(frame.point((human.A1.pos + human.B1.pos) / 2)),
         head_top=tuple(frame.point(human.C.solids[4].end_pos)),
-        **_widths(human),
+        **_widths(human), legs=pedalling,
     )
     return rider, _with_rear_frame(bicycle_bench, rear), legs.mass
+
+
+# symbrim's foot lies along its body's x axis; yeadon's along the leg (the segment's z axis)
+_FOOT_ALONG_X = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+
+
+def _leg(human, frame: _Frame, side: str, scale: float = 1.0) -> Leg:
+    """Leg ``side`` (yeadon's ``J``: left, ``K``: right) as symbrim's stick leg, from the same
+    corrected solids as the lumped legs (``frame.segment``), masses scaled by ``scale``.
+
+    Lengths are symbrim's (``TwoPinStickLeftLeg.get_param_values``); mass centres are
+    measured along the segment's axis from the hip (thigh), the knee (shank) or the heel's
+    level (foot); inertias are turned from the benchmark frame into the segment's axes in
+    yeadon's posture (yeadon's local axes x left, y back, z up the leg, to x forward, y right,
+    z down the leg).
+    """
+    meas, s = human.meas, side.lower()
+    thigh_seg, shank_seg = getattr(human, f"{side}1"), getattr(human, f"{side}2")
+
+    def axes(segment) -> np.ndarray:  # columns: the body's axes in the benchmark frame
+        return YEADON_TO_BENCHMARK @ np.asarray(segment.rot_mat) @ YEADON_TO_BENCHMARK
+
+    def local(names, segment, turn=None) -> Segment:
+        body = frame.segment(human, names)
+        rot = axes(segment) if turn is None else axes(segment) @ turn.T
+        return Segment.from_arrays(body.mass * scale, body.com_array,
+                                   rot.T @ body.inertia_array @ rot * scale)
+
+    thigh = local((f"{side}1",), thigh_seg)
+    shank = local(tuple(f"{s}{i}" for i in (3, 4, 5)), shank_seg)
+    foot = local(tuple(f"{s}{i}" for i in (6, 7, 8)), shank_seg, _FOOT_ALONG_X)
+    hip, knee = frame.point(thigh_seg.pos), frame.point(shank_seg.pos)
+    down_thigh, down_shank = axes(thigh_seg)[:, 2], axes(shank_seg)[:, 2]
+    l_shank = meas[f"L{s}5L"] - meas[f"L{s}3L"] + meas[f"L{s}6L"]
+    return Leg(thigh, shank, foot, l_thigh=float(meas[f"L{s}3L"]),
+               l_thigh_com=float((thigh.com_array - hip) @ down_thigh), l_shank=float(l_shank),
+               l_shank_com=float((shank.com_array - knee) @ down_shank),
+               l_foot=float(meas[f"L{s}9L"] - meas[f"L{s}6L"]),
+               l_foot_com=float((foot.com_array - knee) @ down_shank - l_shank))
 
 
 def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float], bicycle: str,
@@ -626,7 +728,8 @@ def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float], bicy
         shoulder_point=tuple(upper_com - shoulder_height * down),
         head_top=tuple(head_com - (meas["Ls8L"] - meas["Ls6L"]) * down), **_widths(human),
         frame_pitch=pitch,
-        damping={"seat": damping, "torso": damping, "neck": damping}, torque_gain=2.0)
+        damping={"seat": damping, "torso": damping, "neck": damping,
+                 "hip": JOINT_DAMPING, "knee": JOINT_DAMPING}, torque_gain=2.0)
     rear = _benchmark_segment(bicycle_bench, "B")
     rear = Segment.from_arrays(rear.mass + legs.mass, rear.com_array,
                                rear.inertia_array + legs.inertia_array)

@@ -72,6 +72,8 @@ class Constraints:
         self.u_ind = [i for i in range(self.n) if i not in self.u_dep]
         self.wheel = speeds.index("rear_wheel_rate")
         self.pitch = names.index("pitch")
+        guesses = {v.name: v.guess for v in model.variables if v.kind == "coordinate"}
+        self.guess = np.array([guesses.get(name, 0.0) for name in names])
         self.radius = next(v for s, v in values.items() if s.name == "rear_wheel_r")
 
     def lambdify(self, matrix):
@@ -82,7 +84,7 @@ class Constraints:
 
     def upright_coordinates(self, pitch_guess: float) -> np.ndarray:
         """Coordinates of the upright configuration (dependent ones solved)."""
-        q, zero = np.zeros(self.n), np.zeros(self.n)
+        q, zero = self.guess.copy(), np.zeros(self.n)
         q[self.pitch] = pitch_guess
         for _ in range(50):
             residual = np.asarray(self.hol(q, zero, zero), dtype=float).ravel()

@@ -8,8 +8,16 @@ import symbrim as sb
 import sympy as sm
 from symbrim.bicycle import RigidRearFrameMoore, WhippleBicycleMoore
 
-from nohands.components import PLACES, Dof, Variable, joint_classes, registered_joints
-from nohands.config import ModelSpec
+from nohands.components import (
+    LEG_KINDS,
+    PLACES,
+    Dof,
+    Variable,
+    joint_classes,
+    leg_classes,
+    registered_joints,
+)
+from nohands.config import ModelSpec, RiderSpec
 from nohands.model import rider as rd
 from nohands.model.loads import (
     JointSpringDamper,
@@ -52,6 +60,15 @@ class Bicycle(WhippleBicycleMoore):
         """The bicycle's coordinates and speeds."""
         return tuple(v for dof in cls.dofs for v in dof.variables(owner))
 
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        if self.cranks is not None:
+            # symbrim 0.x turns the cranks with q[7], its front wheel's angle; the chain drives
+            # them from the rear wheel (q[5]): crank angle = rear wheel angle / gear ratio
+            hub, ratio = self.rear_frame.wheel_hub, self.symbols["gear_ratio"]
+            self.cranks.frame.orient_axis(hub.frame, hub.axis, self.q[5] / ratio)
+            self.cranks.frame.set_ang_vel(hub.frame, self.u[5] / ratio * hub.axis)
+
 
 BICYCLE_COORDINATES = tuple(dof.name for dof in Bicycle.dofs)
 
@@ -61,7 +78,7 @@ def describe(spec: ModelSpec) -> tuple[Variable, ...]:
     equations are formed): coordinates and speeds in state order, inputs, known."""
     found = list(Bicycle.variables())
     if spec.rider is not None:
-        for name, cls in joint_classes(spec.rider):
+        for name, cls in (*joint_classes(spec.rider), *leg_classes(spec.rider)):
             found += cls.variables(name)
     if spec.steer_torque:
         found += [i.variable("steer_torque") for i in SteerTorque.declared_inputs]
@@ -79,6 +96,9 @@ def declared_variables() -> tuple[Variable, ...]:
              *(k.variable("lateral_force") for k in LateralForce.declared_known)]
     for place, _, cls in registered_joints():
         found += cls.variables(PLACES[place])
+    for kind in LEG_KINDS:
+        for name, cls in leg_classes(RiderSpec(legs=kind)):
+            found += cls.variables(name)
     return tuple(found)
 
 
@@ -130,7 +150,14 @@ def assemble(spec: ModelSpec):
         root.seat = seat_cls(seat)
         root.rider.torso_joint = torso_cls(torso)
         root.rider.neck = neck_cls(neck)
-        for conn in (root.seat, root.rider.torso_joint, root.rider.neck):
+        legs = leg_classes(spec.rider)
+        if legs:
+            bicycle.cranks = sb.MasslessCranks("cranks")
+            for name, cls in legs:
+                setattr(root.rider, name, cls(name))
+            root.pedals = sb.HolonomicPedals("pedals")
+        for conn in (root.seat, root.rider.torso_joint, root.rider.neck,
+                     *(getattr(root.rider, name) for name, _ in legs)):
             torque = None
             if conn.actuated_dofs():
                 torque = JointTorque(f"{conn.name}_torque")

@@ -30,6 +30,7 @@ from nohands.components import Constant, Variable, registered_joints
 from nohands.config import ModelSpec
 from nohands.data import cache_dir
 from nohands.files import atomic_write, content_key, is_sealed, locked, seal, source_digest
+from nohands.model.linsolve import block_cramer
 
 __all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
@@ -160,7 +161,10 @@ def _build(spec: ModelSpec) -> Model:
     start = time.perf_counter()
     system, parts = assemble(spec)
     system.validate_system()
-    dynamical = system.form_eoms(constraint_solver="CRAMER")
+    # the legs' foot-on-pedal constraints make the velocity constraints' matrix 12 x 12 (block-
+    # triangular): solved block by block it builds in about half the time (docs/models.md)
+    pedalling = spec.rider is not None and spec.rider.legs == "pedalling"
+    dynamical = system.form_eoms(constraint_solver=block_cramer if pedalling else "CRAMER")
     t = dynamicsymbols._t
     qdot_to_u = {q.diff(t): u for q, u in zip(parts.q, parts.u, strict=True)}
     return Model(

@@ -28,7 +28,7 @@ from typing import ClassVar
 
 from symbrim.bicycle import WhippleBicycle
 from symbrim.brim import SideLeanSeat
-from symbrim.brim.base_connections import SeatBase
+from symbrim.brim.base_connections import PedalsBase, SeatBase
 from symbrim.core import (
     Attachment,
     ConnectionBase,
@@ -37,7 +37,15 @@ from symbrim.core import (
     ModelRequirement,
     NewtonianBodyMixin,
 )
-from symbrim.rider.base_connections import SacrumBase
+from symbrim.rider.base_connections import LeftHipBase, RightHipBase, SacrumBase
+from symbrim.rider.hip_joints import SphericalLeftHip, SphericalRightHip
+from symbrim.rider.legs import (
+    LeftLegBase,
+    RightLegBase,
+    TwoPinStickLeftLeg,
+    TwoPinStickLegMixin,
+    TwoPinStickRightLeg,
+)
 from symbrim.rider.pelvis import PelvisBase
 from symbrim.rider.torso import TorsoBase
 from sympy import Matrix, Symbol, cos, sin, symbols
@@ -493,16 +501,24 @@ class LeanRider(ModelBase):
         ModelRequirement("lower_torso", LowerTorso, "Lower torso of the rider."),
         ModelRequirement("upper_torso", UpperTorso, "Upper torso (with arms) of the rider."),
         ModelRequirement("head", Head, "Head of the rider."),
+        ModelRequirement("left_leg", LeftLegBase, "Left leg of the rider.", False),
+        ModelRequirement("right_leg", RightLegBase, "Right leg of the rider.", False),
     )
     required_connections: tuple[ConnectionRequirement, ...] = (
         ConnectionRequirement("torso_joint", TorsoJointBase, "Lower to upper torso."),
         ConnectionRequirement("neck", NeckBase, "Upper torso to head."),
+        ConnectionRequirement("left_hip", LeftHipBase, "Lower torso to left leg.", False),
+        ConnectionRequirement("right_hip", RightHipBase, "Lower torso to right leg.", False),
     )
     lower_torso: LowerTorso
     upper_torso: UpperTorso
     head: Head
+    left_leg: LeftLegBase | None
+    right_leg: RightLegBase | None
     torso_joint: TorsoJointBase
     neck: NeckBase
+    left_hip: LeftHipBase | None
+    right_hip: RightHipBase | None
 
     def _define_connections(self) -> None:
         super()._define_connections()
@@ -510,6 +526,10 @@ class LeanRider(ModelBase):
         self.torso_joint.torso = self.upper_torso
         self.neck.torso = self.upper_torso
         self.neck.head = self.head
+        for hip, leg in ((self.left_hip, self.left_leg), (self.right_hip, self.right_leg)):
+            if hip is not None:
+                hip.pelvis = self.lower_torso
+                hip.leg = leg
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -542,29 +562,181 @@ class BicycleRiderLean(ModelBase):
     )
     required_connections: tuple[ConnectionRequirement, ...] = (
         ConnectionRequirement("seat", SeatBase, "Rear frame to lower torso."),
+        ConnectionRequirement("pedals", PedalsBase, "Cranks to the feet.", False),
     )
     bicycle: WhippleBicycle
     rider: LeanRider
     seat: SeatBase
+    pedals: PedalsBase | None
 
     def _define_connections(self) -> None:
         super()._define_connections()
         self.seat.rear_frame = self.bicycle.rear_frame
         self.seat.pelvis = self.rider.lower_torso
+        if self.pedals is not None:
+            self.pedals.left_leg = self.rider.left_leg
+            self.pedals.right_leg = self.rider.right_leg
+            self.pedals.cranks = self.bicycle.cranks
 
     def _define_objects(self) -> None:
         super()._define_objects()
         self._system = System(self.bicycle.system.frame, self.bicycle.system.fixed_point)
-        self.seat.define_objects()
+        for conn in self.connections:
+            conn.define_objects()
 
     def _define_kinematics(self) -> None:
         super()._define_kinematics()
-        self.seat.define_kinematics()
+        for conn in self.connections:
+            conn.define_kinematics()
 
     def _define_loads(self) -> None:
         super()._define_loads()
-        self.seat.define_loads()
+        for conn in self.connections:
+            conn.define_loads()
 
     def _define_constraints(self) -> None:
         super()._define_constraints()
-        self.seat.define_constraints()
+        for conn in self.connections:
+            conn.define_constraints()
+
+
+# --- legs on the pedals (``legs = pedalling``) -----------------------------------------------
+class _HipMixin(RiderJointMixin):
+    """symbrim's spherical hip (flexion about the lower torso's y axis, then adduction, then
+    endorotation about the thigh) with a torque and a spring-damper per rotation.
+
+    Each torque acts between the two frames its rotation joins (lower torso, two massless
+    gimbal frames, thigh), so it is the generalised force of its own coordinate alone (as the
+    spherical torso joint's). Flexion and endorotation are dependent (the foot is held on its
+    pedal), the adduction (knee in or out) is independent.
+    """
+
+    place = "hip"
+    side = ""
+    _signs: ClassVar[tuple[int, int, int]] = (1, 1, 1)  # symbrim's amounts (q0, +-q1, +-q2)
+
+    @classmethod
+    def _hip_dofs(cls, side: str) -> tuple[Dof, ...]:
+        where = f"the {side} thigh relative to the lower torso"
+        return (
+            Dof(f"{side}_hip_flexion", "rad", f"Flexion (forward swing) of {where}.",
+                -math.radians(60.0), math.radians(150.0), dependent=True, actuated=True,
+                input=f"{side}_hip_flexion_torque", tag="_flexion", guess=0.8,
+                input_description=f"Muscle torque flexing the {side} hip."),
+            Dof(f"{side}_hip_adduction", "rad", f"Adduction (knee inward) of {where}.",
+                -math.radians(45.0), math.radians(45.0), actuated=True,
+                input=f"{side}_hip_adduction_torque", tag="_adduction",
+                input_description=f"Muscle torque adducting the {side} hip."),
+            Dof(f"{side}_hip_rotation", "rad", f"Endorotation of {where} about its long axis.",
+                -math.radians(60.0), math.radians(60.0), dependent=True, actuated=True,
+                input=f"{side}_hip_rotation_torque", tag="_rotation",
+                input_description=f"Muscle torque endorotating the {side} hip."),
+        )
+
+    def _define_kinematics(self) -> None:
+        super()._define_kinematics()
+        joint = self.system.joints[0]
+        parent, child = joint.parent_interframe, joint.child_interframe
+        s = self._signs
+        flexed, adducted = (ReferenceFrame(self._add_prefix(name)) for name in (
+            "flexion_frame", "adduction_frame"))
+        flexed.orient_axis(parent, parent.y, s[0] * self.q[0])
+        flexed.set_ang_vel(parent, s[0] * self.u[0] * parent.y)
+        adducted.orient_axis(flexed, flexed.x, s[1] * self.q[1])
+        adducted.set_ang_vel(flexed, s[1] * self.u[1] * flexed.x)
+        self._axes = (s[0] * parent.y, s[1] * flexed.x, s[2] * child.z)
+        self._gimbal = (parent, flexed, adducted, child)
+
+    def actuation(self, index: int) -> tuple[Vector, ReferenceFrame, ReferenceFrame]:
+        """(axis, child frame, parent frame) of rotation ``index`` (flexion, adduction,
+        endorotation)."""
+        return self._axes[index], self._gimbal[index + 1], self._gimbal[index]
+
+
+class LeftHip(_HipMixin, SphericalLeftHip):
+    """Spherical left hip (symbrim's ``SphericalLeftHip``)."""
+
+    side = "left"
+    dofs = _HipMixin._hip_dofs("left")
+    _signs = (1, -1, 1)
+
+
+class RightHip(_HipMixin, SphericalRightHip):
+    """Spherical right hip (symbrim's ``SphericalRightHip``)."""
+
+    side = "right"
+    dofs = _HipMixin._hip_dofs("right")
+    _signs = (1, 1, -1)
+
+
+class _KneeLegMixin(RiderJointMixin, TwoPinStickLegMixin):
+    """symbrim's two-pin stick leg with the ankle welded at its zero angle: thigh, and shank
+    with the foot rigidly attached (the foot points along the shank's x axis); the knee pin
+    flexes about ``-thigh.y`` and carries a torque and a spring-damper.
+
+    The foot keeps its own mass, mass centre and inertia (symbrim's foot body), so the shank
+    plus foot is one rigid segment.
+    """
+
+    place = "knee"
+
+    @classmethod
+    def _knee_dofs(cls, side: str) -> tuple[Dof, ...]:
+        return (Dof(f"{side}_knee", "rad", f"Flexion of the {side} knee (shank relative to "
+                    "the thigh).", 0.0, math.radians(160.0), dependent=True, actuated=True,
+                    input=f"{side}_knee_torque", guess=1.4,
+                    input_description=f"Muscle torque flexing the {side} knee."),)
+
+    @property
+    def descriptions(self) -> dict[object, str]:
+        """Descriptions of the leg's lengths, coordinate and speed."""
+        found = dict(super(TwoPinStickLegMixin, self).descriptions)
+        lengths = {"l_thigh": "Length of the thigh (hip to knee).",
+                   "l_thigh_com": "Distance from the hip to the thigh's mass centre.",
+                   "l_shank": "Length of the shank (knee to ankle).",
+                   "l_shank_com": "Distance from the knee to the shank's mass centre.",
+                   "l_foot": "Length of the foot (ankle to the pedal point).",
+                   "l_foot_com": "Distance from the ankle to the foot's mass centre."}
+        found.update({self.symbols[key]: text for key, text in lengths.items()})
+        for dof, q, u in zip(self.dofs, self.q, self.u, strict=True):
+            found[q] = dof.description
+            found[u] = f"Rate of the {dof.name}."
+        return found
+
+    def _define_objects(self) -> None:
+        super()._define_objects()
+        self.q = Matrix([dynamicsymbols(self._add_prefix("q_knee_flexion"))])
+        self.u = Matrix([dynamicsymbols(self._add_prefix("u_knee_flexion"))])
+
+    def _define_kinematics(self) -> None:
+        super(TwoPinStickLegMixin, self)._define_kinematics()
+        l_f, l_t, l_s, l_f_com, l_t_com, l_s_com = (self.symbols[length] for length in (
+            "l_foot", "l_thigh", "l_shank", "l_foot_com", "l_thigh_com", "l_shank_com"))
+        self.hip.masscenter.set_pos(self.hip_interpoint, l_t_com * self.thigh.z)
+        self.foot.masscenter.set_pos(self.foot_interpoint, (l_f_com - l_f) * self.foot.x)
+        self._knee = PinJoint(
+            self._add_prefix("knee"), self.thigh, self.shank, self.q[0], self.u[0],
+            (l_t - l_t_com) * self.thigh.z, -l_s_com * self.shank.z, joint_axis=-self.thigh.y)
+        self.system.add_joints(self._knee, WeldJoint(
+            self._add_prefix("ankle"), self.shank, self.foot,
+            (l_s - l_s_com) * self.shank.z, -l_f_com * self.foot.x))
+
+    def actuation(self, index: int) -> tuple[Vector, ReferenceFrame, ReferenceFrame]:
+        """(axis, child frame, parent frame) of the knee torque."""
+        if index != 0:
+            raise NotImplementedError(f"{type(self).__name__} has no actuated dof {index}")
+        return -self.thigh.y, self.shank.frame, self.thigh.frame
+
+
+class LeftLeg(_KneeLegMixin, TwoPinStickLeftLeg):
+    """Left leg: thigh, and shank with the foot (symbrim's ``TwoPinStickLeftLeg``, ankle
+    welded)."""
+
+    dofs = _KneeLegMixin._knee_dofs("left")
+
+
+class RightLeg(_KneeLegMixin, TwoPinStickRightLeg):
+    """Right leg: thigh, and shank with the foot (symbrim's ``TwoPinStickRightLeg``, ankle
+    welded)."""
+
+    dofs = _KneeLegMixin._knee_dofs("right")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from dtk.bicycle import benchmark_to_moore
 
-from nohands.components import PLACES, joint_classes, registered_joints
+from nohands.components import PLACES, joint_classes, leg_classes, registered_joints
 from nohands.errors import InputError
 from nohands.parameters import Parameters, Segment, pitch_dcm
 
@@ -21,7 +21,9 @@ __all__ = ["constant_values", "named_values"]
 def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
     """Values of every constant nohands' models can contain, by symbol name; the joints'
     are those of ``rider_spec`` (a ``RiderSpec``; default: every registered joint)."""
-    bench = parameters.benchmark
+    pedalling = rider_spec is not None and rider_spec.legs == "pedalling"
+    # the pedalling legs are bodies of their own: the rear frame is the bicycle's
+    bench = parameters.bicycle_benchmark if pedalling else parameters.benchmark
     moore = benchmark_to_moore(bench)
     values = {
         "g": parameters.gravity,
@@ -66,12 +68,40 @@ def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
                   upper_torso_shoulder_width=rider.shoulder_width,
                   rider_torque_gain=rider.torque_gain)
     if rider_spec is not None:
-        joints = joint_classes(rider_spec)
+        joints = [*joint_classes(rider_spec), *leg_classes(rider_spec)]
     else:
         joints = [(PLACES[place], cls) for place, _, cls in registered_joints()]
     for name, cls in joints:
         values.update(cls.parameter_values(rider, name))
+    if pedalling:
+        values.update(_leg_values(parameters, rear))
     return {name: float(value) for name, value in values.items()}
+
+
+def _leg_values(parameters: Parameters, rear: np.ndarray) -> dict[str, float]:
+    """Constants of the pedalling legs, the cranks and the bottom bracket."""
+    legs = parameters.rider.legs
+    if legs is None:
+        raise InputError(f"the {parameters.profile} profile has no pedalling legs; use the "
+                         "default profile")
+    bench = parameters.bicycle_benchmark
+    bracket = rear @ (np.array(legs.bottom_bracket) - np.array([0.0, 0.0, -bench["rR"]]))
+    values = {"rear_frame_l_bbx": bracket[0], "rear_frame_l_bbz": bracket[2],
+              "cranks_radius": legs.crank_length, "cranks_offset": legs.pedal_offset,
+              "bicycle_gear_ratio": legs.gear_ratio}
+    for side in ("left", "right"):
+        leg = getattr(legs, side)
+        for part in ("thigh", "shank", "foot"):
+            segment = getattr(leg, part)
+            inertia, prefix = segment.inertia_array, f"{side}_leg_{part}"
+            values[f"{prefix}_mass"] = segment.mass
+            for key, (i, j) in {"ixx": (0, 0), "iyy": (1, 1), "izz": (2, 2), "ixy": (0, 1),
+                                "iyz": (1, 2), "izx": (2, 0)}.items():
+                values[f"{prefix}_{key}"] = inertia[i, j]
+        for key in ("l_thigh", "l_thigh_com", "l_shank", "l_shank_com", "l_foot",
+                    "l_foot_com"):
+            values[f"{side}_leg_{key}"] = getattr(leg, key)
+    return values
 
 
 def _segment_values(body: str, segment: Segment, axes: np.ndarray) -> dict[str, float]:

@@ -1,0 +1,250 @@
+"""Pedalling legs (``legs = pedalling``, docs/models.md): the model key, the variables, the
+mass budget, the feet on the pedals around a crank turn, a free motion that conserves energy
+and keeps the constraints, and the upright (frozen crank) eigenvalues."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sm
+from sympy.physics.mechanics import dynamicsymbols
+
+from nohands.analysis.configuration import Constraints
+from nohands.analysis.simulate import Simulator
+from nohands.analysis.stability import Linearization
+from nohands.config import ModelSpec, RiderSpec, parse_model
+from nohands.errors import InputError
+from nohands.model import build_model
+from nohands.model.assembly import GRAVITY, assemble
+from nohands.model.linsolve import block_cramer, blocks
+from nohands.model.loads import JointSpringDamper
+from nohands.model.values import named_values
+from nohands.parameters import CRANK_LENGTH, GEAR_RATIO, load_parameters
+
+PEDALLING = "double-combi,legs=pedalling"
+SPEEDS = (14 / 3.6, 18 / 3.6)  # m/s, the lane switch's and the crosswind's
+LEG_DOFS = ("left_hip_flexion", "left_hip_adduction", "left_hip_rotation", "left_knee",
+            "right_hip_flexion", "right_hip_adduction", "right_hip_rotation", "right_knee")
+
+
+@pytest.fixture(scope="module")
+def parameters(data_path):
+    return load_parameters("Browser", "Jason")
+
+
+@pytest.fixture(scope="module")
+def assembled(data_path):
+    return assemble(ModelSpec(rider=parse_model(PEDALLING)))
+
+
+@pytest.fixture(scope="module")
+def pedalling(data_path):
+    """The built model (about 5 min cold, then from the cache)."""
+    return build_model(ModelSpec(rider=parse_model(PEDALLING)))
+
+
+@pytest.mark.parametrize("text, spec", [
+    (PEDALLING, RiderSpec("combi", "pin", "weld", "pedalling")),
+    ("double-combi,legs=lumped", RiderSpec("combi", "pin", "weld")),
+    ("seat=combi,torso=pin,legs=pedalling", RiderSpec("combi", "pin", "weld", "pedalling")),
+    (" Triple-Pin , legs = pedalling ", RiderSpec("pin", "pin", "pin", "pedalling")),
+])
+def test_model_key(text, spec):
+    assert parse_model(text) == spec
+    assert parse_model(spec.name) == spec
+    assert RiderSpec().legs == "lumped"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("double-combi,legs=walking", "unknown legs 'walking'; choose one of lumped, pedalling"),
+    ("double-combi,neck=pin", "after a model name only legs=lumped|pedalling may follow"),
+    ("double-combi,legs", "unknown option 'legs'"),
+    ("seat=pin,legs=pedalling,legs=lumped", "given twice"),
+    ("seat=pin,knee=pin", "unknown joint 'knee'"),
+])
+def test_bad_model_keys(text, message):
+    with pytest.raises(InputError, match=message) as error:
+        parse_model(text)
+    assert "\n" not in str(error.value)
+
+
+def test_variables(assembled):
+    """Four coordinates per leg (three hip rotations, the knee), all actuated; only the hip
+    adductions are independent (the feet are held on the pedals)."""
+    system, parts = assembled
+    assert parts.q_names[11:] == list(LEG_DOFS)
+    dependent = [parts.q_names[parts.q.index(q)] for q in system.q_dep]
+    assert dependent == ["pitch", "seat_shift", "left_hip_flexion", "left_hip_rotation",
+                         "left_knee", "right_hip_flexion", "right_hip_rotation", "right_knee"]
+    assert list(parts.inputs) == ["seat_torque", "torso_torque",
+                                  *(f"{name}_torque" for name in LEG_DOFS)]
+    assert len(system.holonomic_constraints) == 8 and len(system.velocity_constraints) == 12
+
+
+def test_descriptions(assembled):
+    rider = assembled[1].root.rider
+    for component in (rider.left_hip, rider.left_leg, rider.right_hip, rider.right_leg):
+        for part in (component, *component.load_groups):
+            for symbol in (*part.symbols.values(), *part.q, *part.u):
+                assert part.descriptions.get(symbol), (part, symbol)
+
+
+def test_mass_budget(assembled, parameters):
+    """The bodies weigh the bicycle alone plus the whole rider (83.5 kg): the legs' 34.67 kg
+    left the rear frame, whose mass is the bicycle's own mB."""
+    system, parts = assembled
+    values = named_values(parameters, parse_model(PEDALLING))
+    masses = {body.name: float(sm.sympify(body.mass).xreplace(
+        {s: values[s.name] for s in sm.sympify(body.mass).free_symbols}))
+        for body in system.bodies if body is not parts.bicycle.ground.body}
+    bench = parameters.bicycle_benchmark
+    assert masses["rear_frame_body"] == pytest.approx(bench["mB"], abs=1e-12)
+    legs = sum(m for name, m in masses.items() if "_leg_" in name)
+    assert len([n for n in masses if "_leg_" in n]) == 6  # thigh, shank, foot per leg
+    assert legs == pytest.approx(parameters.legs_mass, abs=1e-9)
+    assert legs == pytest.approx(34.6694, abs=1e-4)
+    total = sum(masses.values())
+    assert total == pytest.approx(sum(bench[m] for m in ("mB", "mH", "mR", "mF")) + 83.5,
+                                  abs=1e-9)
+    lumped = named_values(parameters, parse_model("double-combi"))
+    assert lumped["rear_frame_body_mass"] == pytest.approx(bench["mB"] + legs, abs=1e-9)
+    assert values["cranks_radius"] == CRANK_LENGTH == 0.17
+    assert values["bicycle_gear_ratio"] == GEAR_RATIO == 2.75
+
+
+def test_block_cramer():
+    """The block solve equals the plain solution of a block-triangular system, block order
+    found from the pattern whatever the row order."""
+    a, b, c, d, e = sm.symbols("a:e")
+    matrix = sm.Matrix([[0, 0, a, b], [c, 0, 0, 0], [0, 0, d, e], [a, 1, 0, c]])
+    rhs = sm.Matrix([[1, a], [b, 2], [c, 0], [d, e]])
+    found = blocks(matrix)
+    assert sorted(len(rows) for rows, _ in found) == [1, 1, 2]
+    assert found[-1] == ([3], [1])  # the row that needs every other unknown comes last
+    assert sm.simplify(block_cramer(matrix, rhs) - matrix.LUsolve(rhs)) == sm.zeros(4, 2)
+
+
+def _feet_holder(assembled, parameters):
+    """Holonomic constraints and their Jacobian in the dependent coordinates (numbers)."""
+    system, parts = assembled
+    values = named_values(parameters, parse_model(PEDALLING))
+    hol = sm.Matrix(system.holonomic_constraints)
+    hol = hol.xreplace({s: values[s.name] for s in hol.free_symbols if s.name in values})
+    return (sm.lambdify([parts.q], hol, cse=True),
+            sm.lambdify([parts.q], hol.jacobian(sm.Matrix(system.q_dep)), cse=True),
+            [parts.q.index(q) for q in system.q_dep], parts.q_names)
+
+
+def test_feet_on_the_pedals_around_a_crank_turn(assembled, parameters):
+    """The constraints hold the feet on the pedals at every crank angle with a bent knee
+    (41 to 122 deg) and the hips in the leg's plane; the pedals are half a turn apart, so
+    the right leg at crank angle a is the left leg at a + 180 deg."""
+    hol, jac, dep, names = _feet_holder(assembled, parameters)
+    q = np.zeros(len(names))
+    q[names.index("pitch")] = parameters.benchmark["lam"]
+    for name in ("left_hip_flexion", "right_hip_flexion"):
+        q[names.index(name)] = 0.8
+    for name in ("left_knee", "right_knee"):
+        q[names.index(name)] = 1.4
+    knees = []
+    for crank in np.radians(np.arange(0.0, 360.0, 15.0)):
+        q[names.index("rear_wheel")] = crank * GEAR_RATIO
+        for _ in range(30):
+            q[dep] -= np.linalg.solve(np.asarray(jac(q), float),
+                                      np.asarray(hol(q), float).ravel())
+        assert np.max(np.abs(np.asarray(hol(q), float))) < 1e-13
+        assert np.linalg.cond(np.asarray(jac(q), float)) < 200
+        knees.append((q[names.index("left_knee")], q[names.index("right_knee")]))
+        assert abs(q[names.index("left_hip_rotation")]) < 1e-12
+    knees = np.degrees(knees)
+    assert knees.min() == pytest.approx(40.8, abs=0.1)
+    assert knees.max() == pytest.approx(121.9, abs=0.1)
+    np.testing.assert_allclose(knees[:, 1], np.roll(knees[:, 0], -12), atol=1e-9)
+
+
+def _energy(spec: ModelSpec, model):
+    """Total energy (kinetic, gravity, rider springs) as a function of (q, u, constants)."""
+    system, parts = assemble(spec)
+    ground = parts.bicycle.ground
+    up = ground.get_normal(ground.origin)
+    t = dynamicsymbols._t
+    qdot = {q.diff(t): u for q, u in zip(parts.q, parts.u, strict=True)}
+    energy = sum(body.kinetic_energy(ground.frame) + body.mass * GRAVITY *
+                 body.masscenter.pos_from(ground.origin).dot(up) for body in system.bodies)
+    rider = parts.root.rider
+    for joint in (parts.root.seat, rider.torso_joint, rider.neck, rider.left_hip,
+                  rider.left_leg, rider.right_hip, rider.right_leg):
+        for group in joint.load_groups:
+            if isinstance(group, JointSpringDamper):
+                for i in joint.actuated_dofs():
+                    tag = joint.dofs[i].tag
+                    energy += group.symbols[f"k{tag}"] * (
+                        joint.q[i] - group.symbols[f"q_ref{tag}"]) ** 2 / 2
+    constants = sorted(model.constants, key=lambda s: s.name)
+    args = (list(model.coordinates.values()), list(model.speeds.values()), constants)
+    func = sm.lambdify(args, sm.sympify(energy).xreplace(qdot), cse=True)
+    return lambda q, u, values: func(q, u, [values[s] for s in constants])
+
+
+FREE_STIFFNESS = {"seat": 1000.0, "torso": 1000.0, "neck": 1000.0, "hip": 0.0, "knee": 0.0,
+                  "hip_adduction": 1000.0}
+
+
+def _free_values(model, parameters):
+    """Damping, inputs and steer spring zero; the upper body's joints and the hips'
+    adductions (the legs' free swing) on 1000 N m/rad springs, the dependent leg rotations
+    free (they follow the cranks)."""
+    stiff = parameters.with_rider(stiffness=FREE_STIFFNESS)
+    return {s: (0.0 if "spring_damper_c" in s.name or s.name.startswith("steer_spring")
+                else v) for s, v in model.values(stiff).items()}
+
+
+@pytest.mark.slow
+def test_free_motion_conserves_energy(pedalling, parameters):
+    """Free, undamped, unforced motion for 5 s from a perturbed upright start at 6 m/s (the
+    cranks turn 2.4 times): the total energy drifts by less than 1e-6 relative and the eight
+    holonomic constraints (pitch, the CombiJoint, three per foot) hold to 1e-9."""
+    model = pedalling
+    values = _free_values(model, parameters)
+    q, u = Linearization(model, values, parameters.benchmark["lam"]).operating_point(6.0)
+    start = dict(zip(model.coordinates, q, strict=True)) | dict(zip(model.speeds, u,
+                                                                    strict=True))
+    start.update(seat_lean=0.0125, torso_lean=-0.025, roll_rate=0.025, steer_rate=-0.05,
+                 seat_lean_rate=0.075, torso_lean_rate=0.125, left_hip_adduction=0.02,
+                 left_hip_adduction_rate=0.1, right_hip_adduction_rate=-0.05)
+    motion = Simulator(model, values).simulate(start, 5.0, 101, method="DOP853",
+                                               rtol=1e-12, atol=1e-12)
+    assert len(motion.times) == 101
+    n = len(model.coordinates)
+    energy = _energy(model.spec, model)
+    total = np.array([energy(x[:n], x[n:], values) for x in motion.states])
+    drift = np.max(np.abs(total - total[0])) / np.max(np.abs(total))
+    names = sorted(model.constants, key=lambda s: s.name)
+    holonomic = sm.lambdify((list(model.coordinates.values()), names), model.holonomic)
+    constraint = max(float(np.max(np.abs(holonomic(x[:n], [values[s] for s in names]))))
+                     for x in motion.states)
+    assert np.ptp(motion["rear_wheel"]) / GEAR_RATIO > 2 * np.pi * 2  # two crank turns
+    assert np.ptp(motion["left_knee"]) > 1.0  # the legs move with the cranks
+    assert drift < 1e-6 and constraint < 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_upright_eigenvalues(pedalling, parameters, speed):
+    """Frozen-crank linearisation about upright rolling (crank angle 0): the legs add two
+    coordinate-speed pairs (the hips' adductions) to the lumped model's states, and the
+    crank angle (the rear wheel's) no longer decouples."""
+    lin = Linearization(pedalling, pedalling.values(parameters), parameters.benchmark["lam"])
+    values = lin.eigenvalues(speed)
+    assert np.all(np.isfinite(values))
+    assert "left_hip_adduction" in lin.states and "rear_wheel" in lin.states
+    assert np.max(values.real) > 0  # the unheld upper body and knees fall (k = 0)
+
+
+@pytest.mark.slow
+def test_configuration_guesses(pedalling, parameters):
+    """The configuration solver starts from the declared guesses (bent knees)."""
+    constraints = Constraints(pedalling, pedalling.values(parameters))
+    q = constraints.upright_coordinates(parameters.benchmark["lam"])
+    names = list(pedalling.coordinates)
+    assert np.degrees(q[names.index("left_knee")]) == pytest.approx(87.6, abs=0.1)
+    assert pedalling.variable("left_knee").guess == 1.4
