@@ -21,7 +21,6 @@ from nohands.model.values import named_values
 from nohands.parameters import CRANK_LENGTH, GEAR_RATIO, load_parameters
 
 PEDALLING = "double-combi,legs=pedalling"
-SPEEDS = (14 / 3.6, 18 / 3.6)  # m/s, the lane switch's and the crosswind's
 LEG_DOFS = ("left_hip_flexion", "left_hip_adduction", "left_hip_rotation", "left_knee",
             "right_hip_flexion", "right_hip_adduction", "right_hip_rotation", "right_knee")
 
@@ -227,16 +226,39 @@ def test_free_motion_conserves_energy(pedalling, parameters):
     assert drift < 1e-6 and constraint < 1e-9
 
 
+@pytest.fixture(scope="module")
+def linearization(pedalling, parameters):
+    """Upright linearisation of the pedalling model (lambdifying its equations takes
+    minutes)."""
+    return Linearization(pedalling, pedalling.values(parameters), parameters.benchmark["lam"])
+
+
+def _weave(values: np.ndarray) -> complex:
+    """The oscillatory eigenvalue with the largest imaginary part below 10 rad/s."""
+    return max((v for v in values if 1e-6 < v.imag < 10), key=lambda v: v.imag)
+
+
+# (speed, weave eigenvalue with pedalling legs, the lumped double-combi's), measured
+WEAVE = ((14 / 3.6, 1.737 + 2.648j, 1.792 + 2.499j), (18 / 3.6, 0.493 + 3.389j, 0.538 + 3.216j))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("speed", SPEEDS)
-def test_upright_eigenvalues(pedalling, parameters, speed):
-    """Frozen-crank linearisation about upright rolling (crank angle 0): the legs add two
-    coordinate-speed pairs (the hips' adductions) to the lumped model's states, and the
-    crank angle (the rear wheel's) no longer decouples."""
-    lin = Linearization(pedalling, pedalling.values(parameters), parameters.benchmark["lam"])
-    values = lin.eigenvalues(speed)
-    assert np.all(np.isfinite(values))
-    assert "left_hip_adduction" in lin.states and "rear_wheel" in lin.states
+@pytest.mark.parametrize("speed, weave, lumped", WEAVE)
+def test_upright_eigenvalues(linearization, models, parameters, speed, weave, lumped):
+    """Frozen-crank linearisation about upright rolling (crank angle 0): the legs add their
+    free swings (the hips' adductions) to the lumped model's states and the crank angle (the
+    rear wheel's) no longer decouples; the weave stays within 0.2 1/s of the lumped model's
+    (the legs' mass moves with the cranks instead of the rear frame)."""
+    values = linearization.eigenvalues(speed)
+    assert len(values) == 14 and np.all(np.isfinite(values))
+    assert {"left_hip_adduction", "right_hip_adduction", "rear_wheel"} <= set(
+        linearization.states)
+    assert _weave(values) == pytest.approx(weave, abs=2e-3)
+    model = models("double-combi")
+    lumped_values = Linearization(model, model.values(parameters),
+                                  parameters.benchmark["lam"]).eigenvalues(speed)
+    assert _weave(lumped_values) == pytest.approx(lumped, abs=2e-3)
+    assert abs(_weave(values) - _weave(lumped_values)) < 0.2
     assert np.max(values.real) > 0  # the unheld upper body and knees fall (k = 0)
 
 

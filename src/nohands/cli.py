@@ -544,7 +544,8 @@ def _cmd_params(args) -> int:
     par = load_parameters(args.bicycle, args.rider, args.profile, spec,
                           overrides=_overrides(args.set))
     variables = describe(ModelSpec(rider=spec))
-    bodies = par.bodies()
+    legs = spec.legs if spec is not None else "lumped"
+    bodies = par.bodies(legs)
     rider = par.rider
     record = {
         "bicycle": par.bicycle, "rider": par.rider_name, "profile": par.profile,
@@ -576,13 +577,13 @@ def _cmd_params(args) -> int:
             inputs["set"] = dict(par.overrides)
         print(to_json({"schema": SCHEMAS["params"], "inputs": inputs, **record}, indent=2))
         return 0
-    _print_params(par, record, variables)
+    _print_params(par, record, variables, legs)
     return 0
 
 
-def _print_params(par, record: dict, variables) -> None:
+def _print_params(par, record: dict, variables, legs: str = "lumped") -> None:
     """The text form of ``nohands params``."""
-    bodies, rider = par.bodies(), par.rider
+    bodies, rider = par.bodies(legs), par.rider
     print(f"{par.bicycle} + {par.rider_name or 'no rider'}, profile {par.profile}, "
           f"model {record['model']}")
     if par.overrides:
@@ -597,8 +598,13 @@ def _print_params(par, record: dict, variables) -> None:
     for name, p in par.joints().items():
         print(f"{name + ' joint':<12} {'':8} {p[0]:8.4f} {p[1]:8.4f} {p[2]:8.4f}")
     if rider is not None:
+        where = "on the pedals" if legs == "pedalling" else "lumped into the rear frame"
         print(f"rider mass {par.rider_mass():.2f} kg (upper body {rider.mass:.2f}, legs "
-              f"lumped into the rear frame {par.legs_mass:.2f})")
+              f"{where} {par.legs_mass:.2f})")
+        if legs == "pedalling" and rider.legs is not None:
+            print(f"cranks {rider.legs.crank_length:g} m, pedals +-{rider.legs.pedal_offset:g}"
+                  f" m, gear ratio {rider.legs.gear_ratio:g} (assumed: the data set has no "
+                  "drivetrain)")
         print("joint damping c [N m s/rad]: " + ", ".join(
             f"{k} {v:g}" for k, v in rider.damping.items()) + "; stiffness k [N m/rad]: " +
               ", ".join(f"{k} {v:g}" for k, v in rider.stiffness.items()))

@@ -122,11 +122,22 @@ class Leg:
     l_shank_com: float
     l_foot: float
     l_foot_com: float
+    axes: tuple[tuple[tuple[float, ...], ...], ...] = ()  # thigh, shank, foot: body axes
+    # (columns) in the benchmark frame in yeadon's posture
 
     @property
     def mass(self) -> float:
         """Mass of the leg [kg]."""
         return self.thigh.mass + self.shank.mass + self.foot.mass
+
+    def in_benchmark(self) -> dict[str, Segment]:
+        """Thigh, shank and foot with their inertias in the benchmark frame (yeadon's
+        posture; the foot turned along the shank's x axis, as the model has it)."""
+        return {name: Segment.from_arrays(part.mass, part.com_array, np.array(axes) @
+                                          part.inertia_array @ np.array(axes).T)
+                for name, part, axes in zip(("thigh", "shank", "foot"),
+                                            (self.thigh, self.shank, self.foot), self.axes,
+                                            strict=True)}
 
 
 @dataclass(frozen=True)
@@ -226,9 +237,13 @@ class Parameters:
             raise InputError("these parameters have no rider to change")
         return replace(self, rider=replace(self.rider, **changes))
 
-    def bodies(self) -> dict[str, Segment]:
-        """Every body's mass, mass centre and central inertia (benchmark frame)."""
-        b = self.benchmark
+    def bodies(self, legs: str = "lumped") -> dict[str, Segment]:
+        """Every body's mass, mass centre and central inertia (benchmark frame); with
+        ``legs="pedalling"`` the rear frame is the bicycle's own and the legs' segments
+        follow (in yeadon's posture)."""
+        pedalling = legs == "pedalling" and self.rider is not None and \
+            self.rider.legs is not None
+        b = self.bicycle_benchmark if pedalling else self.benchmark
         bodies = {
             "rear_frame": _benchmark_segment(b, "B"),
             "front_frame": _benchmark_segment(b, "H"),
@@ -240,6 +255,11 @@ class Parameters:
         if self.rider is not None:
             bodies.update(lower_torso=self.rider.lower_torso, upper_torso=self.rider.upper_torso,
                           head=self.rider.head)
+        if pedalling:
+            for side in ("left", "right"):
+                leg = getattr(self.rider.legs, side)
+                bodies.update({f"{side}_{name}": part
+                               for name, part in leg.in_benchmark().items()})
         return bodies
 
     def joints(self) -> dict[str, tuple[float, float, float]]:
@@ -664,9 +684,12 @@ def _leg(human, frame: _Frame, side: str, scale: float = 1.0) -> Leg:
     def axes(segment) -> np.ndarray:  # columns: the body's axes in the benchmark frame
         return YEADON_TO_BENCHMARK @ np.asarray(segment.rot_mat) @ YEADON_TO_BENCHMARK
 
+    turned = []
+
     def local(names, segment, turn=None) -> Segment:
         body = frame.segment(human, names)
         rot = axes(segment) if turn is None else axes(segment) @ turn.T
+        turned.append(tuple(map(tuple, rot.tolist())))
         return Segment.from_arrays(body.mass * scale, body.com_array,
                                    rot.T @ body.inertia_array @ rot * scale)
 
@@ -680,7 +703,8 @@ def _leg(human, frame: _Frame, side: str, scale: float = 1.0) -> Leg:
                l_thigh_com=float((thigh.com_array - hip) @ down_thigh), l_shank=float(l_shank),
                l_shank_com=float((shank.com_array - knee) @ down_shank),
                l_foot=float(meas[f"L{s}9L"] - meas[f"L{s}6L"]),
-               l_foot_com=float((foot.com_array - knee) @ down_shank - l_shank))
+               l_foot_com=float((foot.com_array - knee) @ down_shank - l_shank),
+               axes=tuple(turned))
 
 
 def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float], bicycle: str,

@@ -84,15 +84,21 @@ class Constraints:
 
     def upright_coordinates(self, pitch_guess: float) -> np.ndarray:
         """Coordinates of the upright configuration (dependent ones solved)."""
-        q, zero = self.guess.copy(), np.zeros(self.n)
+        q = self.guess.copy()
         q[self.pitch] = pitch_guess
+        return self.solve_dependent(q, "upright")
+
+    def solve_dependent(self, q: np.ndarray, where: str = "given") -> np.ndarray:
+        """``q`` with its dependent coordinates solving the holonomic constraints (Newton's
+        method from their values in ``q``)."""
+        q, zero = np.array(q, dtype=float), np.zeros(self.n)
         for _ in range(50):
             residual = np.asarray(self.hol(q, zero, zero), dtype=float).ravel()
             if np.max(np.abs(residual), initial=0.0) < 1e-14:
                 return q
             jac = complex_jacobian(self.hol, [q, zero, zero], 0)[:, self.q_dep]
             q[self.q_dep] -= np.linalg.solve(jac, residual)
-        raise ComputationError("the holonomic constraints have no upright solution")
+        raise ComputationError(f"the holonomic constraints have no {where} solution")
 
     def speed_map(self, q: np.ndarray) -> np.ndarray:
         """Matrix S with u = S u_ind (dependent speeds from the velocity constraints)."""

@@ -84,7 +84,24 @@ def _path_states(problem) -> np.ndarray:
         lower, upper = problem.bounds.get(name, (-np.inf, np.inf))
         states[:, column[name]] = np.clip(angle, lower, upper)
         states[:, column[f"{name}_rate"]] = np.gradient(states[:, column[name]], problem.times)
+    rider = problem.model.spec.rider
+    if rider is not None and rider.legs == "pedalling":
+        _legs_follow_cranks(problem, states)
     return states
+
+
+def _legs_follow_cranks(problem, states: np.ndarray) -> None:
+    """The cranks turn with the rear wheel along the path: the legs' (all dependent)
+    coordinates and speeds solved from the constraints node by node, each Newton solve
+    starting from the node before."""
+    constraints = problem.constraints
+    n, previous = constraints.n, states[0, :constraints.n].copy()
+    for k in range(problem.nodes):
+        q = states[k, :n].copy()
+        q[constraints.q_dep] = previous[constraints.q_dep]
+        states[k, :n] = previous = constraints.solve_dependent(q, "path guess")
+        speeds = states[k, n:]
+        states[k, n:] = constraints.speed_map(previous) @ speeds[constraints.u_ind]
 
 
 def _simulated_states(problem, simulator) -> np.ndarray:
