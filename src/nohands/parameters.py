@@ -188,10 +188,12 @@ class RiderParameters:
     stiffness: dict[str, float] = field(
         default_factory=lambda: {"seat": 0.0, "torso": 0.0, "neck": 0.0, "hip": 0.0,
                                  "knee": 0.0})
+    # the legs' crank-driven rotations are undamped (passive, like the lumped legs: at c = 10
+    # they would brake the bicycle through the pedals), their free swing (hip adduction) not
     damping: dict[str, float] = field(
         default_factory=lambda: {"seat": JOINT_DAMPING, "torso": JOINT_DAMPING,
-                                 "neck": JOINT_DAMPING, "hip": JOINT_DAMPING,
-                                 "knee": JOINT_DAMPING})
+                                 "neck": JOINT_DAMPING, "hip": 0.0, "knee": 0.0,
+                                 "hip_adduction": JOINT_DAMPING})
     torque_gain: float = 1.0
     legs: Legs | None = None  # the pedalling legs (their mass is ``Parameters.legs_mass``)
 
@@ -752,8 +754,7 @@ def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float], bicy
         shoulder_point=tuple(upper_com - shoulder_height * down),
         head_top=tuple(head_com - (meas["Ls8L"] - meas["Ls6L"]) * down), **_widths(human),
         frame_pitch=pitch,
-        damping={"seat": damping, "torso": damping, "neck": damping,
-                 "hip": JOINT_DAMPING, "knee": JOINT_DAMPING}, torque_gain=2.0)
+        damping={"seat": damping, "torso": damping, "neck": damping}, torque_gain=2.0)
     rear = _benchmark_segment(bicycle_bench, "B")
     rear = Segment.from_arrays(rear.mass + legs.mass, rear.com_array,
                                rear.inertia_array + legs.inertia_array)
