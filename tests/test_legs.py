@@ -184,32 +184,49 @@ def _energy(spec: ModelSpec, model):
     return lambda q, u, values: func(q, u, [values[s] for s in constants])
 
 
-FREE_STIFFNESS = {"seat": 1000.0, "torso": 1000.0, "neck": 1000.0, "hip": 0.0, "knee": 0.0,
-                  "hip_adduction": 1000.0}
+# 5000 N m/rad keeps the upper body's lean modes (~30 rad/s) off the legs' excitation at twice
+# the crank rate (12.8 rad/s at 6 m/s): at 1000 N m/rad the seat lean resonates, swings by
+# 0.3 rad and straightens a knee at the bottom of its stroke (the constraints turn singular)
+FREE_STIFFNESS = {"seat": 5000.0, "torso": 5000.0, "neck": 5000.0, "hip": 0.0, "knee": 0.0,
+                  "hip_adduction": 5000.0}
 
 
 def _free_values(model, parameters):
     """Damping, inputs and steer spring zero; the upper body's joints and the hips'
-    adductions (the legs' free swing) on 1000 N m/rad springs, the dependent leg rotations
+    adductions (the legs' free swing) on 5000 N m/rad springs, the dependent leg rotations
     free (they follow the cranks)."""
     stiff = parameters.with_rider(stiffness=FREE_STIFFNESS)
     return {s: (0.0 if "spring_damper_c" in s.name or s.name.startswith("steer_spring")
                 else v) for s, v in model.values(stiff).items()}
 
 
+def _perturbed_start(model, values, lam: float) -> dict[str, float]:
+    """Upright rolling at 6 m/s with the seat lean, torso lean and left hip adduction moved
+    and rates given, the dependent coordinates (CombiJoint slide, the legs' other rotations)
+    solved again (the simulator sets the dependent speeds)."""
+    constraints = Constraints(model, values)
+    q, u = constraints.upright(6.0, lam)
+    names = list(model.coordinates)
+    for name, value in (("seat_lean", 0.0125), ("torso_lean", -0.025),
+                        ("left_hip_adduction", 0.02)):
+        q[names.index(name)] = value
+    q = constraints.solve_dependent(q)
+    start = dict(zip(model.coordinates, q, strict=True)) | dict(zip(model.speeds, u,
+                                                                    strict=True))
+    start.update(roll_rate=0.025, steer_rate=-0.05, seat_lean_rate=0.075,
+                 torso_lean_rate=0.125, left_hip_adduction_rate=0.1,
+                 right_hip_adduction_rate=-0.05)
+    return start
+
+
 @pytest.mark.slow
 def test_free_motion_conserves_energy(pedalling, parameters):
     """Free, undamped, unforced motion for 5 s from a perturbed upright start at 6 m/s (the
-    cranks turn 2.4 times): the total energy drifts by less than 1e-6 relative and the eight
+    cranks turn 5.1 times): the total energy drifts by less than 1e-6 relative and the eight
     holonomic constraints (pitch, the CombiJoint, three per foot) hold to 1e-9."""
     model = pedalling
     values = _free_values(model, parameters)
-    q, u = Linearization(model, values, parameters.benchmark["lam"]).operating_point(6.0)
-    start = dict(zip(model.coordinates, q, strict=True)) | dict(zip(model.speeds, u,
-                                                                    strict=True))
-    start.update(seat_lean=0.0125, torso_lean=-0.025, roll_rate=0.025, steer_rate=-0.05,
-                 seat_lean_rate=0.075, torso_lean_rate=0.125, left_hip_adduction=0.02,
-                 left_hip_adduction_rate=0.1, right_hip_adduction_rate=-0.05)
+    start = _perturbed_start(model, values, parameters.benchmark["lam"])
     motion = Simulator(model, values).simulate(start, 5.0, 101, method="DOP853",
                                                rtol=1e-12, atol=1e-12)
     assert len(motion.times) == 101

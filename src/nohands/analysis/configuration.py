@@ -88,16 +88,19 @@ class Constraints:
         q[self.pitch] = pitch_guess
         return self.solve_dependent(q, "upright")
 
-    def solve_dependent(self, q: np.ndarray, where: str = "given") -> np.ndarray:
+    def solve_dependent(self, q: np.ndarray, where: str = "given", free=()) -> np.ndarray:
         """``q`` with its dependent coordinates solving the holonomic constraints (Newton's
-        method from their values in ``q``)."""
+        method from their values in ``q``). Coordinates ``free`` (indices) may change too:
+        then each step is the least-norm one (the solution nearest ``q``)."""
         q, zero = np.array(q, dtype=float), np.zeros(self.n)
+        moved = [*self.q_dep, *free]
         for _ in range(50):
             residual = np.asarray(self.hol(q, zero, zero), dtype=float).ravel()
             if np.max(np.abs(residual), initial=0.0) < 1e-14:
                 return q
-            jac = complex_jacobian(self.hol, [q, zero, zero], 0)[:, self.q_dep]
-            q[self.q_dep] -= np.linalg.solve(jac, residual)
+            jac = complex_jacobian(self.hol, [q, zero, zero], 0)[:, moved]
+            q[moved] -= (np.linalg.solve(jac, residual) if not free else
+                         np.linalg.lstsq(jac, residual, rcond=None)[0])
         raise ComputationError(f"the holonomic constraints have no {where} solution")
 
     def speed_map(self, q: np.ndarray) -> np.ndarray:

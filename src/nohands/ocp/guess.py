@@ -8,12 +8,15 @@ inputs (wind on when present) from the upright start at the mean speed, held aft
 bicycle falls past the roll bound; ``zeros``;
 ``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
 resampled onto the new time grid by fraction of the duration, its rates scaled by the ratio
-of the durations.
+of the durations. With pedalling legs the path guess and a previous solution without legs
+(the lumped model's) get the legs' coordinates and speeds solved node by node for the
+cranks' angle.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from nohands.components import LEG_KINDS
 from nohands.errors import ComputationError, InputError
 
 __all__ = ["GUESSES", "initial_guess", "start_strategies"]
@@ -91,17 +94,31 @@ def _path_states(problem) -> np.ndarray:
 
 
 def _legs_follow_cranks(problem, states: np.ndarray) -> None:
-    """The cranks turn with the rear wheel along the path: the legs' (all dependent)
-    coordinates and speeds solved from the constraints node by node, each Newton solve
-    starting from the node before."""
-    constraints = problem.constraints
+    """The cranks turn with the rear wheel: the legs' coordinates solved from the constraints
+    node by node, each solve starting from the node before and moving the legs as little as
+    it can (their free swings, the hip adductions, may change too: the seat's lean tilts
+    the hips), the swings' rates from their change, the dependent speeds from the velocity
+    constraints."""
+    constraints, names = problem.constraints, problem.state_names
+    legs = {name for name, _ in LEG_KINDS["pedalling"]}
+    free = [names.index(v.name) for v in problem.model.variables
+            if v.kind == "coordinate" and v.owner in legs and not v.dependent]
+    keep = [i for i in constraints.q_dep if problem.model.variables_of(
+        "coordinate")[i].owner in legs] + free
     n, previous = constraints.n, states[0, :constraints.n].copy()
     for k in range(problem.nodes):
         q = states[k, :n].copy()
-        q[constraints.q_dep] = previous[constraints.q_dep]
-        states[k, :n] = previous = constraints.solve_dependent(q, "path guess")
+        q[keep] = previous[keep]
+        try:
+            previous = constraints.solve_dependent(q, "leg guess", free)
+        except ComputationError:  # out of the legs' reach (e.g. a lumped solution's lean):
+            previous = q  # the legs held as at the node before, for the solver to repair
+        states[k, :n] = previous
+    for i in free:
+        states[:, n + i] = np.gradient(states[:, i], problem.times)
+    for k in range(problem.nodes):
         speeds = states[k, n:]
-        states[k, n:] = constraints.speed_map(previous) @ speeds[constraints.u_ind]
+        states[k, n:] = constraints.speed_map(states[k, :n]) @ speeds[constraints.u_ind]
 
 
 def _simulated_states(problem, simulator) -> np.ndarray:
@@ -142,6 +159,13 @@ def _resampled(problem, previous) -> np.ndarray:
 
     states = np.column_stack([column(previous.state_names, previous.states, name)
                               for name in problem.state_names])
+    rider = problem.model.spec.rider
+    if rider is not None and rider.legs == "pedalling" and not set(
+            problem.state_names) <= set(previous.state_names):  # e.g. from the lumped legs
+        states[:, :problem.constraints.n] = np.where(
+            np.isin(problem.state_names[:problem.constraints.n], previous.state_names),
+            states[:, :problem.constraints.n], problem.upright)
+        _legs_follow_cranks(problem, states)
     inputs = np.column_stack([column(previous.input_names, previous.inputs, name)
                               for name in problem.input_names]) if problem.input_names else \
         np.zeros((problem.nodes, 0))
