@@ -6,6 +6,9 @@ and known trajectories, each with a human name, unit, description and default bo
 model's table of variables (``Variable``) is made from these declarations, and everything
 downstream (bounds, final states, metrics, plots, ``nohands params``) reads that table.
 
+The legs are ``LEG_KINDS``: ``lumped`` (no components; their mass is in the rear frame) or
+``pedalling`` (hips and legs, named in state order; ``leg_classes``).
+
 Rider joints are registered per place (``seat``, ``torso``, ``neck``) under a kind
 (``pin``, ``combi``, ``weld``); ``register_joint`` adds one at run time. This module imports
 nothing heavy: the built-in joints are named by import path and loaded when first needed.

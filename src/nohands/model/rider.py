@@ -14,12 +14,18 @@ Joints:
   x axis tilted by ``axis_tilt`` about y, or ``Weld*``; the torso joint also
   ``SphericalTorsoJoint`` (lean about the pin's axis, then flexion, then twist).
 
-Every joint is a ``RiderJointMixin``: it declares its dofs (any number; names, units,
-default bounds), gives ``actuation(i)`` (axis, child frame, parent frame) for each actuated
-dof, so the load groups in ``nohands.model.loads`` can actuate and damp it, and gives its
-constants' values (``parameter_values``; a dof's stiffness and damping are the rider's
-``stiffness``/``damping`` under ``place + tag``, e.g. ``torso_twist``, else under
-``place``). The joints are registered by place and kind in ``nohands.components``.
+Legs (``legs = pedalling``): symbrim's spherical hips (``LeftHip``/``RightHip``) and stick
+legs with the ankle welded (``LeftLeg``/``RightLeg``: thigh, and shank with the foot), their
+feet held on the pedals of symbrim's massless cranks by its holonomic pedals (assembled in
+``nohands.model.assembly``).
+
+Every joint (and each leg, for its knee) is a ``RiderJointMixin``: it declares its dofs (any
+number; names, units, default bounds), gives ``actuation(i)`` (axis, child frame, parent
+frame) for each actuated dof, so the load groups in ``nohands.model.loads`` can actuate and
+damp it, and gives its constants' values (``parameter_values``; a dof's stiffness and
+damping are the rider's ``stiffness``/``damping`` under ``place + tag``, e.g.
+``torso_twist``, else under ``place``). The joints are registered by place and kind in
+``nohands.components``.
 """
 from __future__ import annotations
 
@@ -64,9 +70,10 @@ from sympy.physics.mechanics import (
 
 from nohands.components import Dof, Variable
 
-__all__ = ["BicycleRiderLean", "CombiSeat", "Head", "LeanRider", "LowerTorso", "NeckBase",
-           "PinNeck", "PinSeat", "PinTorsoJoint", "RiderJointMixin", "SphericalTorsoJoint",
-           "TorsoJointBase", "UpperTorso", "WeldNeck", "WeldSeat", "WeldTorsoJoint"]
+__all__ = ["BicycleRiderLean", "CombiSeat", "Head", "LeanRider", "LeftHip", "LeftLeg",
+           "LowerTorso", "NeckBase", "PinNeck", "PinSeat", "PinTorsoJoint", "RiderJointMixin",
+           "RightHip", "RightLeg", "SphericalTorsoJoint", "TorsoJointBase", "UpperTorso",
+           "WeldNeck", "WeldSeat", "WeldTorsoJoint"]
 
 
 class _SegmentMixin:

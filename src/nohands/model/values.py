@@ -67,6 +67,9 @@ def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
     values.update(lower_torso_hip_width=rider.hip_width,
                   upper_torso_shoulder_width=rider.shoulder_width,
                   rider_torque_gain=rider.torque_gain)
+    if pedalling and rider.legs is None:
+        raise InputError(f"the {parameters.profile} profile has no pedalling legs; use the "
+                         "default profile")
     if rider_spec is not None:
         joints = [*joint_classes(rider_spec), *leg_classes(rider_spec)]
     else:
@@ -81,9 +84,6 @@ def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
 def _leg_values(parameters: Parameters, rear: np.ndarray) -> dict[str, float]:
     """Constants of the pedalling legs, the cranks and the bottom bracket."""
     legs = parameters.rider.legs
-    if legs is None:
-        raise InputError(f"the {parameters.profile} profile has no pedalling legs; use the "
-                         "default profile")
     bench = parameters.bicycle_benchmark
     bracket = rear @ (np.array(legs.bottom_bracket) - np.array([0.0, 0.0, -bench["rR"]]))
     values = {"rear_frame_l_bbx": bracket[0], "rear_frame_l_bbz": bracket[2],
