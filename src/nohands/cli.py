@@ -215,7 +215,8 @@ def _add_subject(parser: argparse.ArgumentParser, model_default: str) -> None:
                         help="rider of the data set, or 'none' (default: Jason)")
     parser.add_argument("--model", default=None,
                         help=f"rider model: {', '.join(MODEL_NAMES)} or "
-                             f"seat=..,torso=..,neck=.. (default: {model_default})")
+                             f"seat=..,torso=..,neck=.., then ,legs=pedalling for legs on the "
+                             f"pedals (default: {model_default})")
     parser.add_argument("--profile", default="default", choices=PROFILES,
                         help="parameter profile (default: default)")
     _add_set(parser)
@@ -261,7 +262,7 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
     from nohands.ocp.tasks import TASK_NAMES
 
     solve.add_argument("--model", help=f"rider model: {', '.join(MODEL_NAMES)} or "
-                       f"seat=..,torso=..,neck=..{_default('model')}")
+                       f"seat=..,torso=..,neck=.., then ,legs=pedalling{_default('model')}")
     solve.add_argument("--bicycle", help=f"bicycle of the data set{_default('bicycle')}")
     solve.add_argument("--rider", help=f"rider of the data set{_default('rider')}")
     solve.add_argument("--profile", choices=PROFILES,

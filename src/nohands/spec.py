@@ -87,7 +87,8 @@ class Option:
 
 
 OPTIONS = (
-    Option("model", str, DEFAULT_MODEL, "rider model: a thesis name or seat=..,torso=..,neck=.."),
+    Option("model", str, DEFAULT_MODEL,
+           "rider model: a thesis name or seat=..,torso=..,neck=.. (then ,legs=pedalling)"),
     Option("task", str, "lane-switch", "thesis task"),
     Option("task_file", str, None, "a task defined in a TOML file (instead of task)"),
     Option("speed", float, None, "speed; the duration is path length / speed", "m/s"),
