@@ -18,7 +18,7 @@ from nohands.model.assembly import GRAVITY, assemble
 from nohands.model.linsolve import block_cramer, blocks
 from nohands.model.loads import JointSpringDamper
 from nohands.model.values import named_values
-from nohands.parameters import CRANK_LENGTH, GEAR_RATIO, load_parameters
+from nohands.parameters import CRANK_LENGTH, GEAR_RATIO, combine, load_parameters
 
 PEDALLING = "double-combi,legs=pedalling"
 LEG_DOFS = ("left_hip_flexion", "left_hip_adduction", "left_hip_rotation", "left_knee",
@@ -108,6 +108,21 @@ def test_mass_budget(assembled, parameters):
     assert lumped["rear_frame_body_mass"] == pytest.approx(bench["mB"] + legs, abs=1e-9)
     assert values["cranks_radius"] == CRANK_LENGTH == 0.17
     assert values["bicycle_gear_ratio"] == GEAR_RATIO == 2.75
+
+
+def test_legs_are_the_lumped_legs(parameters):
+    """The six segments are the same yeadon solids as the lumped legs: with the bicycle's rear
+    frame they make the lumped rear frame (mass and mass centre exactly; the inertia but for
+    the feet, whose long axis is turned along the foot: 2.7e-3 kg m^2)."""
+    bodies = parameters.bodies("pedalling")
+    legs = [bodies[f"{side}_{part}"] for side in ("left", "right")
+            for part in ("thigh", "shank", "foot")]
+    rebuilt = combine(bodies["rear_frame"], *legs)
+    lumped = parameters.bodies()["rear_frame"]
+    assert rebuilt.mass == pytest.approx(lumped.mass, abs=1e-12)
+    np.testing.assert_allclose(rebuilt.com, lumped.com, atol=1e-12)
+    gap = np.max(np.abs(rebuilt.inertia_array - lumped.inertia_array))
+    assert 1e-3 < gap < 3e-3
 
 
 def test_block_cramer():

@@ -123,7 +123,7 @@ class Leg:
     l_foot: float
     l_foot_com: float
     axes: tuple[tuple[tuple[float, ...], ...], ...] = ()  # thigh, shank, foot: body axes
-    # (columns) in the benchmark frame in yeadon's posture
+    # (columns) in the benchmark frame in yeadon's posture (the foot's: the shank's, welded)
 
     @property
     def mass(self) -> float:
@@ -691,7 +691,7 @@ def _leg(human, frame: _Frame, side: str, scale: float = 1.0) -> Leg:
     def local(names, segment, turn=None) -> Segment:
         body = frame.segment(human, names)
         rot = axes(segment) if turn is None else axes(segment) @ turn.T
-        turned.append(tuple(map(tuple, rot.tolist())))
+        turned.append(tuple(map(tuple, axes(segment).tolist())))  # the foot: the shank's
         return Segment.from_arrays(body.mass * scale, body.com_array,
                                    rot.T @ body.inertia_array @ rot * scale)
 
