@@ -72,6 +72,8 @@ class Constraints:
         self.u_ind = [i for i in range(self.n) if i not in self.u_dep]
         self.wheel = speeds.index("rear_wheel_rate")
         self.pitch = names.index("pitch")
+        guesses = {v.name: v.guess for v in model.variables if v.kind == "coordinate"}
+        self.guess = np.array([guesses.get(name, 0.0) for name in names])
         self.radius = next(v for s, v in values.items() if s.name == "rear_wheel_r")
 
     def lambdify(self, matrix):
@@ -82,15 +84,24 @@ class Constraints:
 
     def upright_coordinates(self, pitch_guess: float) -> np.ndarray:
         """Coordinates of the upright configuration (dependent ones solved)."""
-        q, zero = np.zeros(self.n), np.zeros(self.n)
+        q = self.guess.copy()
         q[self.pitch] = pitch_guess
+        return self.solve_dependent(q, "upright")
+
+    def solve_dependent(self, q: np.ndarray, where: str = "given", free=()) -> np.ndarray:
+        """``q`` with its dependent coordinates solving the holonomic constraints (Newton's
+        method from their values in ``q``). Coordinates ``free`` (indices) may change too:
+        then each step is the least-norm one (the solution nearest ``q``)."""
+        q, zero = np.array(q, dtype=float), np.zeros(self.n)
+        moved = [*self.q_dep, *free]
         for _ in range(50):
             residual = np.asarray(self.hol(q, zero, zero), dtype=float).ravel()
             if np.max(np.abs(residual), initial=0.0) < 1e-14:
                 return q
-            jac = complex_jacobian(self.hol, [q, zero, zero], 0)[:, self.q_dep]
-            q[self.q_dep] -= np.linalg.solve(jac, residual)
-        raise ComputationError("the holonomic constraints have no upright solution")
+            jac = complex_jacobian(self.hol, [q, zero, zero], 0)[:, moved]
+            q[moved] -= (np.linalg.solve(jac, residual) if not free else
+                         np.linalg.lstsq(jac, residual, rcond=None)[0])
+        raise ComputationError(f"the holonomic constraints have no {where} solution")
 
     def speed_map(self, q: np.ndarray) -> np.ndarray:
         """Matrix S with u = S u_ind (dependent speeds from the velocity constraints)."""
