@@ -164,7 +164,8 @@ def _generate(model, method: str, library: Path, patterns: Path) -> None:
 class ExactNLP(cyipopt.Problem):
     """The collocation NLP of a ``CollocationProblem`` with exact derivatives.
 
-    Free vector as opty's: states (state-major, node-minor), then the inputs in model order.
+    Free vector as opty's: states (state-major, node-minor), then the inputs in model order,
+    then the work measure's power splits (``CollocationProblem.split_columns``).
     Constraints: the EoM residual of every interval (equation-major), the work measure's
     power splits ``p+ - p- - r omega = 0`` at every node (split-major; none for other
     measures), then the problem's linear instance constraints ``rows @ free = values``.
