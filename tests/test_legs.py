@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sm
-from sympy.physics.mechanics import dynamicsymbols
+from energy import total_energy
 
 from nohands.analysis.configuration import Constraints
 from nohands.analysis.simulate import Simulator
@@ -14,9 +14,8 @@ from nohands.analysis.stability import Linearization
 from nohands.config import ModelSpec, RiderSpec, parse_model
 from nohands.errors import InputError
 from nohands.model import build_model
-from nohands.model.assembly import GRAVITY, assemble
+from nohands.model.assembly import assemble
 from nohands.model.linsolve import block_cramer, blocks
-from nohands.model.loads import JointSpringDamper
 from nohands.model.values import named_values
 from nohands.parameters import CRANK_LENGTH, GEAR_RATIO, combine, load_parameters
 
@@ -175,30 +174,6 @@ def test_feet_on_the_pedals_around_a_crank_turn(assembled, parameters):
     np.testing.assert_allclose(knees[:, 1], np.roll(knees[:, 0], -12), atol=1e-9)
 
 
-def _energy(spec: ModelSpec, model):
-    """Total energy (kinetic, gravity, rider springs) as a function of (q, u, constants)."""
-    system, parts = assemble(spec)
-    ground = parts.bicycle.ground
-    up = ground.get_normal(ground.origin)
-    t = dynamicsymbols._t
-    qdot = {q.diff(t): u for q, u in zip(parts.q, parts.u, strict=True)}
-    energy = sum(body.kinetic_energy(ground.frame) + body.mass * GRAVITY *
-                 body.masscenter.pos_from(ground.origin).dot(up) for body in system.bodies)
-    rider = parts.root.rider
-    for joint in (parts.root.seat, rider.torso_joint, rider.neck, rider.left_hip,
-                  rider.left_leg, rider.right_hip, rider.right_leg):
-        for group in joint.load_groups:
-            if isinstance(group, JointSpringDamper):
-                for i in joint.actuated_dofs():
-                    tag = joint.dofs[i].tag
-                    energy += group.symbols[f"k{tag}"] * (
-                        joint.q[i] - group.symbols[f"q_ref{tag}"]) ** 2 / 2
-    constants = sorted(model.constants, key=lambda s: s.name)
-    args = (list(model.coordinates.values()), list(model.speeds.values()), constants)
-    func = sm.lambdify(args, sm.sympify(energy).xreplace(qdot), cse=True)
-    return lambda q, u, values: func(q, u, [values[s] for s in constants])
-
-
 # 5000 N m/rad keeps the upper body's lean modes (~30 rad/s) off the legs' excitation at twice
 # the crank rate (12.8 rad/s at 6 m/s): at 1000 N m/rad the seat lean resonates, swings by
 # 0.3 rad and straightens a knee at the bottom of its stroke (the constraints turn singular)
@@ -246,7 +221,7 @@ def test_free_motion_conserves_energy(pedalling, parameters):
                                                rtol=1e-12, atol=1e-12)
     assert len(motion.times) == 101
     n = len(model.coordinates)
-    energy = _energy(model.spec, model)
+    energy = total_energy(model.spec, model)
     total = np.array([energy(x[:n], x[n:], values) for x in motion.states])
     drift = np.max(np.abs(total - total[0])) / np.max(np.abs(total))
     names = sorted(model.constants, key=lambda s: s.name)

@@ -6,14 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sm
-from sympy.physics.mechanics import dynamicsymbols
+from energy import total_energy
 
 from nohands.analysis.simulate import Simulator
 from nohands.analysis.stability import Linearization
 from nohands.config import ModelSpec, parse_model
 from nohands.model import build_model
-from nohands.model.assembly import GRAVITY, assemble
-from nohands.model.loads import JointSpringDamper
+from nohands.model.assembly import assemble
 from nohands.ocp.tasks import default_bounds, make_task
 from nohands.parameters import load_parameters
 
@@ -64,29 +63,6 @@ def test_descriptions(data_path):
             assert component.descriptions.get(symbol), (component, symbol)
 
 
-def _energy(spec: ModelSpec, model):
-    """Total energy (kinetic, gravity, rider springs) as a function of (q, u, constants)."""
-    system, parts = assemble(spec)
-    ground = parts.bicycle.ground
-    up = ground.get_normal(ground.origin)
-    t = dynamicsymbols._t
-    qdot = {q.diff(t): u for q, u in zip(parts.q, parts.u, strict=True)}
-    energy = sum(body.kinetic_energy(ground.frame) + body.mass * GRAVITY *
-                 body.masscenter.pos_from(ground.origin).dot(up) for body in system.bodies)
-    joints = (parts.root.seat, parts.root.rider.torso_joint, parts.root.rider.neck)
-    for joint in joints:
-        for group in joint.load_groups:
-            if isinstance(group, JointSpringDamper):
-                for i in joint.actuated_dofs():
-                    tag = joint.dofs[i].tag
-                    energy += group.symbols[f"k{tag}"] * (
-                        joint.q[i] - group.symbols[f"q_ref{tag}"]) ** 2 / 2
-    constants = sorted(model.constants, key=lambda s: s.name)
-    args = (list(model.coordinates.values()), list(model.speeds.values()), constants)
-    func = sm.lambdify(args, sm.sympify(energy).xreplace(qdot), cse=True)
-    return lambda q, u, values: func(q, u, [values[s] for s in constants])
-
-
 def _free_motion(model, parameters, stiffness: float, duration: float):
     """A free motion from a non-trivial state: damping, inputs and steer spring zero, every
     rider spring ``stiffness``; tight tolerances. Returns (motion, values)."""
@@ -109,7 +85,7 @@ def _check_free_motion(model, parameters, stiffness, duration):
     motion, values = _free_motion(model, parameters, stiffness, duration)
     assert len(motion.times) == 101
     n = len(model.coordinates)
-    energy = _energy(model.spec, model)
+    energy = total_energy(model.spec, model)
     total = np.array([energy(x[:n], x[n:], values) for x in motion.states])
     drift = np.max(np.abs(total - total[0])) / np.max(np.abs(total))
     names = sorted(model.constants, key=lambda s: s.name)
