@@ -25,7 +25,7 @@ store = "{store}"
 speed_unit = "km/h"
 [grid]
 model = ["single-pin", "single-combi"]
-speed = [12.0, 14.0]
+speed = {speeds}
 [settings]
 task = "lane-switch"
 nodes = 30
@@ -33,9 +33,14 @@ max_iter = 400
 """
 
 
-def write_study(tmp_path: Path, name: str) -> Path:
+# Twelve cases for the kill and interrupt tests: a warm sweep (each case well under a
+# second) is then still running, with cases pending, when the first is seen finished.
+LONG_SPEEDS = (10.0, 11.0, 12.0, 13.0, 14.0, 15.0)
+
+
+def write_study(tmp_path: Path, name: str, speeds: tuple = (12.0, 14.0)) -> Path:
     path = tmp_path / f"{name}.toml"
-    path.write_text(GRID.format(name=name, store=tmp_path / name))
+    path.write_text(GRID.format(name=name, store=tmp_path / name, speeds=list(speeds)))
     return path
 
 
@@ -129,13 +134,13 @@ def test_dask_cluster_sweep(data_path, tmp_path):
 
 
 def test_killed_sweep_resumes(data_path, tmp_path):
-    path = write_study(tmp_path, "killed")
+    path = write_study(tmp_path, "killed", speeds=LONG_SPEEDS)
     process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "sweep", str(path),
                                 "--workers", "1", "--quiet"], start_new_session=True,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     store, deadline = None, time.time() + 600
     while time.time() < deadline:
-        time.sleep(2)
+        time.sleep(0.2)
         if (tmp_path / "killed" / "catalogue.sqlite").is_file():
             store = Store(tmp_path / "killed")
             if any(r["status"] in FINISHED for r in store.rows("killed")):
@@ -143,7 +148,7 @@ def test_killed_sweep_resumes(data_path, tmp_path):
     os.killpg(process.pid, signal.SIGKILL)
     process.wait()
     finished = {r["id"] for r in store.rows("killed") if r["status"] in FINISHED}
-    assert 1 <= len(finished) < 4
+    assert 1 <= len(finished) < 12
     assert main(["sweep", str(path), "--workers", "1", "--quiet"]) == 0
     rows = store.rows("killed")
     assert all(r["status"] in FINISHED for r in rows)
@@ -196,7 +201,7 @@ def _gone_within(processes, seconds: float) -> bool:
 def test_sweep_main_killed(data_path, tmp_path):
     """kill -9 of the sweep's main process alone: its workers die with it, claim nothing more,
     and a rerun completes every case without redoing a finished one."""
-    path = write_study(tmp_path, "orphans")
+    path = write_study(tmp_path, "orphans", speeds=LONG_SPEEDS)
     process = _sweep(path)
     store, finished, children = _when_one_finished_and_one_running(tmp_path / "orphans",
                                                                   process)
@@ -208,7 +213,7 @@ def test_sweep_main_killed(data_path, tmp_path):
     time.sleep(1.0)
     assert {r["id"]: (r["status"], r["attempts"]) for r in store.rows()} == after
     finished = {cid for cid, (status, _) in after.items() if status in FINISHED}
-    assert 1 <= len(finished) < 4
+    assert 1 <= len(finished) < 12
     assert main(["sweep", str(path), "--workers", "1", "--quiet"]) == 0
     rows = store.rows()
     assert all(r["status"] in FINISHED for r in rows)
@@ -219,7 +224,7 @@ def test_sweep_main_killed(data_path, tmp_path):
 def test_interrupted_sweep(data_path, tmp_path, how):
     """Ctrl-C (SIGINT to the process group), twice, or SIGTERM to the main process alone:
     exit 130 promptly with one line; finished cases stay, the others are pending."""
-    path = write_study(tmp_path, "stopped")
+    path = write_study(tmp_path, "stopped", speeds=LONG_SPEEDS)
     process = _sweep(path)
     store, finished, children = _when_one_finished_and_one_running(tmp_path / "stopped",
                                                                   process)
