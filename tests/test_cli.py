@@ -27,6 +27,9 @@ def run(capsys, *argv):
     (("params", "--profile", "thesis"), "invalid choice: 'thesis'"),
     (("solve-everything",), "invalid choice"),
     (("solve", "--model", "single-pin", "--guess", "lifted"), "has no nested simpler model"),
+    (("solve", "--model", "single-pin", "--guess", "tightened", "--speed", "14km/h", "-q",
+      "--nodes", "30"),
+     "needs a task that bounds a variable more tightly"),
     (("solve", "--model", "single-pin", "--speed", "14", "--nodes", "20", "--backend", "opty",
       "--objective", "work"), "the work effort measure needs the exact backend"),
 ])

@@ -200,6 +200,32 @@ def test_random_guess_is_seeded(small_problem):
     assert np.array_equal(a, b) and not np.array_equal(a, initial_guess(problem, "random", 8))
 
 
+def test_perturbed_guess_is_the_path_guess_moved_smoothly(small_problem):
+    """Seeded; zero change at both ends, none in x and the wheel angles; every other
+    independent coordinate and input moved, by at most 3 x 0.1 rad and 3 x 5 N m; rates
+    follow the coordinates."""
+    from nohands.ocp.guess import MODES, PERTURBATION, PERTURBATION_TORQUE, start_strategies
+
+    problem, _ = small_problem
+    a, b = (initial_guess(problem, "perturbed", seed=3) for _ in range(2))
+    assert np.array_equal(a, b) and not np.array_equal(a, initial_guess(problem, "perturbed", 4))
+    path_states, _ = problem.unpack(initial_guess(problem, "path"))
+    states, inputs = problem.unpack(a)
+    change = states - path_states
+    assert np.allclose(change[[0, -1]], 0.0, atol=1e-12)
+    names = problem.state_names
+    for name in ("x", "rear_wheel", "front_wheel", "pitch"):
+        assert np.array_equal(change[:, names.index(name)], np.zeros(problem.nodes)), name
+    roll = names.index("roll")
+    assert 0 < np.max(np.abs(change[:, roll])) <= MODES * PERTURBATION
+    roll_rate = change[:, names.index("roll_rate")]
+    assert np.allclose(roll_rate[1:-1], np.gradient(change[:, roll], problem.times)[1:-1],
+                       atol=0.05 * np.max(np.abs(roll_rate)))
+    assert 0 < np.max(np.abs(inputs)) <= MODES * PERTURBATION_TORQUE
+    assert [s for s, _ in start_strategies("path", 6)] == [
+        "path", "simulated", "zeros", "perturbed", "perturbed", "perturbed"]
+
+
 def test_iteration_limit_is_not_converged(data_path, tmp_path, capsys):
     out = tmp_path / "run"
     code = main(["solve", "--model", "single-pin", "--speed", "14", "--nodes", "40",

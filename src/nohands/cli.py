@@ -294,7 +294,8 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
     solve.add_argument("--guess", choices=GUESSES, help=f"initial guess{_default('guess')}")
     solve.add_argument("--starts", type=int, metavar="K",
                        help=f"try K initial guesses, keep the best optimum{_default('starts')}")
-    solve.add_argument("--seed", type=int, help=f"seed of random guesses{_default('seed')}")
+    solve.add_argument("--seed", type=int,
+                       help=f"seed of the random and perturbed guesses{_default('seed')}")
     solve.add_argument("--previous", metavar="RUN", help="run folder for --guess previous")
     solve.add_argument("--method", choices=("backward-euler", "midpoint"),
                        help=f"collocation method{_default('method')}")
@@ -888,8 +889,10 @@ def _cmd_solve(args) -> int:
         print("nohands: interrupted; the run reached so far is saved", file=sys.stderr)
         return 130
     if not outcome.converged:
+        short = _tightened_note(result, short_only=True)
         print(f"nohands: error: the solver did not converge ({outcome.status_message})"
-              f"{_infeasibility_hint(result)}; the run is saved in {folder}", file=sys.stderr)
+              f"{_infeasibility_hint(result)}{f' - {short}' if short else ''}; the run is "
+              f"saved in {folder}", file=sys.stderr)
         return 1
     if outcome.calibrated is False:
         print(f"nohands: error: no converged solve reached RMS {outcome.target_rms:g}"
@@ -911,6 +914,25 @@ def _infeasibility_hint(result) -> str:
         return ""
     return (" - IPOPT found no feasible point near the start: the task's constraints may "
             "admit no motion of this model (docs/tasks.md, 'Infeasible tasks')")
+
+
+def _tightened_note(result, short_only: bool = False) -> str:
+    """What the tightened continuation of a start reached (steps in record.json), or ""
+    (also when it reached the task's bounds and ``short_only``)."""
+    found = next((s["tightened_from"] for s in result.starts if s.get("tightened_from")),
+                 None)
+    if found is None:
+        return ""
+    fraction = found["fraction_reached"]
+    if fraction is None:
+        return "the tightened continuation's relaxed task did not converge"
+    if fraction == 1.0:
+        return "" if short_only else ("the task's bounds reached by continuation from the "
+                                      "relaxed task")
+    bounds = ", ".join(f"{lo:.4g} <= {name} <= {hi:.4g}"
+                       for name, (lo, hi) in found["reached"].items())
+    return (f"the tightened continuation stopped {100 * fraction:.0f} % of the way from the "
+            f"relaxed task to the task's bounds, at {bounds} (SI)")
 
 
 def _weight_note(outcome) -> str:
@@ -950,6 +972,8 @@ def _print_solution(result, folder) -> None:
     if outcome.lifted_from:
         rows.append(("start", outcome.strategy, f"the {outcome.lifted_from} optimum (nested "
                      "model) lifted into this one"))
+    if _tightened_note(result):
+        rows.append(("start", "tightened", _tightened_note(result)))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value:>12}  {unit}")

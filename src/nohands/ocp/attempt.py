@@ -51,6 +51,7 @@ class Attempt:
     metrics: dict[str, float] = field(default_factory=dict)
     exact_attempt: dict | None = None
     lifted_from: dict | None = None  # the lifted guess: the nested model's optimum it lifts
+    tightened_from: dict | None = None  # the tightened guess: its continuation's steps
 
     @property
     def converged(self) -> bool:

@@ -23,23 +23,28 @@ from nohands.errors import ComputationError, InputError
 
 __all__ = ["GUESSES", "RESCUE", "initial_guess", "start_strategies"]
 
-GUESSES = ("path", "simulated", "zeros", "ones", "random", "previous", "lifted")
-RESCUE = ("lifted",)  # tried when no start converged (exact Hessian: before the fallback)
+GUESSES = ("path", "simulated", "zeros", "ones", "random", "perturbed", "previous", "lifted",
+           "tightened")
+PERTURBATION = 0.1  # rad (m for a length): the perturbed guess's largest mode amplitude,
+PERTURBATION_TORQUE = 5.0  # N m, at most a quarter of the bound's half-range
+MODES = 3  # raised-cosine modes over the duration: value and slope zero at both ends
+RESCUE = ("lifted", "tightened")  # tried when no start converged (before the fallback)
 
 
 def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, int]]:
     """``count`` (strategy, seed) pairs: ``first``, then path, simulated, zeros and seeded
-    random guesses."""
+    perturbed path guesses."""
     order = [(first, seed), ("path", seed), ("simulated", seed), ("zeros", seed)]
-    order += [("random", seed + k) for k in range(count)]
+    order += [("perturbed", seed + k) for k in range(count)]
     unique = list(dict.fromkeys(order))
     return unique[:count]
 
 
 def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
-                  simulator=None, lifted=None) -> np.ndarray:
+                  simulator=None, lifted=None, tightened=None) -> np.ndarray:
     """Free vector for ``problem`` from a guess ``strategy`` (``lifted``: the nested model's
-    optimum, a ``nohands.ocp.lifted.NestedOptimum``)."""
+    optimum, a ``nohands.ocp.lifted.NestedOptimum``; ``tightened``: the free vector the
+    bound continuation ended on, ``nohands.ocp.tightened``)."""
     nodes, m = problem.nodes, len(problem.input_names)
     if strategy == "zeros":
         return np.zeros(problem.nlp_size)
@@ -50,6 +55,8 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
         return rng.uniform(-np.pi / 2, np.pi / 2, problem.nlp_size)
     if strategy == "path":
         return problem.pack(_path_states(problem), np.zeros((nodes, m)))
+    if strategy == "perturbed":
+        return _perturbed(problem, np.random.default_rng(seed))
     if strategy == "simulated":
         if simulator is None:
             raise ComputationError("the simulated guess needs a simulator")
@@ -62,6 +69,10 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
         if lifted is None:
             raise InputError("the 'lifted' guess needs the nested model's optimum")
         return _resampled(problem, lifted)
+    if strategy == "tightened":
+        if tightened is None:
+            raise InputError("the 'tightened' guess needs the bound continuation's end point")
+        return np.clip(tightened, *problem.bound_arrays())
     raise InputError(f"unknown guess {strategy!r}; choose one of {', '.join(GUESSES)}")
 
 
@@ -99,6 +110,37 @@ def _path_states(problem) -> np.ndarray:
     if rider is not None and rider.legs == "pedalling":
         _legs_follow_cranks(problem, states)
     return states
+
+
+def _perturbed(problem, rng) -> np.ndarray:
+    """The path guess with every independent coordinate but x and the wheel angles, and
+    every input, moved by ``MODES`` seeded modes ``(1 - cos(2 pi k t / T)) / 2`` (value and
+    slope zero at both ends; amplitudes uniform up to ``PERTURBATION`` or
+    ``PERTURBATION_TORQUE``, at most a quarter of the variable's bound half-range); the rates
+    follow the coordinates."""
+    states, names = _path_states(problem), problem.state_names
+    modes = 2 * np.pi * np.arange(1, MODES + 1) / problem.task.duration  # rad/s
+    angles = np.outer(problem.times, modes)
+    shapes, slopes = (1 - np.cos(angles)) / 2, modes * np.sin(angles) / 2  # (nodes, MODES)
+
+    def wave(name: str, largest: float) -> tuple[np.ndarray, np.ndarray]:
+        """A variable's change and its time derivative."""
+        lower, upper = problem.bounds.get(name, (-np.inf, np.inf))
+        amplitude = min(largest, 0.25 * (upper - lower) / 2)
+        weights = rng.uniform(-amplitude, amplitude, MODES)
+        return shapes @ weights, slopes @ weights
+
+    fixed = {"x", "rear_wheel", "front_wheel"}
+    for v in problem.model.variables:
+        if v.kind == "coordinate" and not v.dependent and v.name not in fixed:
+            change, rate = wave(v.name, PERTURBATION)
+            states[:, names.index(v.name)] += change
+            if f"{v.name}_rate" in names:
+                states[:, names.index(f"{v.name}_rate")] += rate
+    inputs = np.column_stack([wave(name, PERTURBATION_TORQUE)[0]
+                              for name in problem.input_names]
+                             ) if problem.input_names else np.zeros((problem.nodes, 0))
+    return problem.pack(states, inputs)
 
 
 def _legs_follow_cranks(problem, states: np.ndarray) -> None:

@@ -90,10 +90,7 @@ class CollocationProblem:
         self.geometry = geometry
         self.constraints = Constraints(model, values)
         self.upright = self.constraints.upright_coordinates(self.geometry["lam"])
-        profile_bounds = reference_bounds(
-            task, self.path, set(self.state_names) | set(self.input_names)
-        ) if conventions.reference_bounds else None
-        self.bounds = default_bounds(task, model.variables, profile_bounds)
+        self.bounds = self.bounds_of(task)
         self.effort = EffortMeasure.parse(effort)
         self.effort_terms = self.effort.terms(self.input_names, model.input_rates)
         # the work measure's positive and negative power at each node are NLP variables
@@ -318,6 +315,14 @@ class CollocationProblem:
         its difference quotient."""
         first = self.conventions.initial_node
         return first + 1 if first > 0 else 0
+
+    def bounds_of(self, task: TaskSpec) -> dict[str, tuple[float, float]]:
+        """The bounds of every variable that ``task`` (this task or another one on the same
+        path) gives this model under this problem's conventions."""
+        profile_bounds = reference_bounds(
+            task, make_path(task.path), set(self.state_names) | set(self.input_names)
+        ) if self.conventions.reference_bounds else None
+        return default_bounds(task, self.model.variables, profile_bounds)
 
     @property
     def nlp_size(self) -> int:

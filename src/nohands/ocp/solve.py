@@ -13,11 +13,13 @@ import os
 import time
 from dataclasses import replace
 from datetime import UTC, datetime
+from functools import partial
 from importlib.metadata import version
 
 import numpy as np
 
 from nohands import BLAS_THREADS
+from nohands.errors import InputError
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.guess import RESCUE, initial_guess, start_strategies
@@ -37,6 +39,7 @@ from nohands.ocp.starts import (
     distinct_optima,
     solve_starts,
 )
+from nohands.ocp.tightened import Tightening, relaxed_task, tighten, tightened_bounds
 from nohands.ocp.verify import verify
 from nohands.progress import EOM_FIRST_BUILD, Reporter, model_cached
 from nohands.spec import RunSpec, run_spec
@@ -67,6 +70,7 @@ class _Run:
         self._simulator = None
         self.previous = None
         self._lifted: NestedOptimum | None = None
+        self._tightening: Tightening | None = None
 
     def solve(self) -> Solution:
         self._build()
@@ -113,9 +117,11 @@ class _Run:
         if note:
             self.reporter.stage(f"  collocation problem: {note}")
         mark = time.perf_counter()
-        self.problem = CollocationProblem(self.model, self.values, spec.task, solver,
-                                          CONVENTIONS[subject.profile], parameters.benchmark,
-                                          self._iteration, effort=spec.objective.effort)
+        self._make_problem = partial(CollocationProblem, self.model, self.values,
+                                     solver=solver, conventions=CONVENTIONS[subject.profile],
+                                     geometry=parameters.benchmark, progress=self._iteration,
+                                     effort=spec.objective.effort)
+        self.problem = self._make_problem(spec.task)
         self.timings.update(self.problem.codegen, problem_s=time.perf_counter() - mark)
         self.reporter.stage(
             f"  collocation problem: {self.timings['problem_s']:.1f} s (code generation and "
@@ -144,17 +150,35 @@ class _Run:
         return start_strategies(solver.guess, solver.starts, solver.seed)
 
     def _rescue(self) -> list[tuple[str, int]]:
-        """The starts tried when none of ``_starts`` converged: the lifted guess, if the
-        model nests a simpler one and it was not a start already."""
+        """The starts tried when none of ``_starts`` converged and that were not starts
+        already: the lifted guess if the model nests a simpler one, the tightened guess if
+        the task bounds a variable more tightly than the relaxed task."""
         tried = {strategy for strategy, _ in self._starts()}
         rider = self.spec.model.rider
+        available = {"lifted": rider is not None and nested_model(rider) is not None,
+                     "tightened": bool(self._tightened_pairs())}
         return [(strategy, self.spec.solver.seed) for strategy in RESCUE
-                if strategy not in tried and rider is not None and nested_model(rider)]
+                if strategy not in tried and available[strategy]]
+
+    def _tightened_pairs(self) -> dict:
+        task = self.spec.task
+        return tightened_bounds(task, self.problem.bounds, self.problem.bounds_of(
+            relaxed_task(task, {name for name, _, _ in task.bounds})))
 
     def _solve_starts(self) -> list[Attempt]:
         return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
                             self._guess, self._finish, self.reporter, self._rescue(),
-                            self.fallback)
+                            self._fallback)
+
+    def _fallback(self) -> bool:
+        """Whether the limited-memory fallback runs: not after a bound continuation that
+        solved the relaxed task but stopped short of the task's bounds, which points to a
+        task without a solution (docs/tasks.md, "Infeasible tasks")."""
+        if self.fallback and self._tightening is not None and self._tightening.stopped_short:
+            self.reporter.stage("  no limited-memory fallback: the tightened continuation "
+                                "stopped short of the task's bounds")
+            return False
+        return self.fallback
 
     def _guess(self, strategy: str, seed: int) -> np.ndarray | None:
         """A start's free vector; None for a lifted rescue whose nested model did not
@@ -166,8 +190,17 @@ class _Run:
             lifted = self.lifted(full=chosen and self.fallback)
             if not (chosen or lifted.summary["converged"] or lifted.interrupted):
                 return None
+        tightened = None
+        if strategy == "tightened":
+            self.timings.setdefault("setup_s", time.perf_counter() - self.started)
+            tightening = self.tightening()
+            if tightening.summary["reached"] is None and strategy not in {
+                    s for s, _ in self._starts()}:
+                return None
+            tightened = tightening.free
         guess = initial_guess(self.problem, strategy, seed, self.previous,
-                              self.simulator() if strategy == "simulated" else None, lifted)
+                              self.simulator() if strategy == "simulated" else None, lifted,
+                              tightened)
         self.timings.setdefault("setup_s", time.perf_counter() - self.started)
         return guess
 
@@ -198,6 +231,28 @@ class _Run:
                 self.problem.stop_requested = True
         return self._lifted
 
+    def tightening(self) -> Tightening:
+        """The bound continuation from the relaxed task (``nohands.ocp.tightened``), run on
+        first use."""
+        if self._tightening is None:
+            pairs = self._tightened_pairs()
+            if not pairs:
+                raise InputError("the tightened guess needs a task that bounds a variable more "
+                                 "tightly than the model and profile do; task "
+                                 f"{self.spec.task.name!r} does not")
+            self.reporter.stage(f"  tightened guess: the task without its bounds on "
+                                f"{', '.join(pairs)}, then tightened in steps")
+            mark = time.perf_counter()
+            weights = self.spec.objective.weight_map
+            self._tightening = tighten(
+                self.spec.task, pairs, self._make_problem,
+                lambda problem: initial_guess(problem, "path"),
+                lambda problem, free: run_ipopt(problem, free, weights), self.reporter.stage)
+            self.timings["tightened_s"] = time.perf_counter() - mark
+            if any(step.get("interrupted") for step in self._tightening.steps):
+                self.problem.stop_requested = True
+        return self._tightening
+
     def _measure(self, problem, free: np.ndarray) -> dict:
         states, inputs = problem.unpack(free)
         radius = next(v for s, v in problem.values.items() if s.name == "rear_wheel_r")
@@ -209,6 +264,8 @@ class _Run:
     def _finish(self, attempt: Attempt) -> Attempt:
         if attempt.strategy == "lifted" and self._lifted is not None:
             attempt = replace(attempt, lifted_from=dict(self._lifted.summary))
+        if attempt.strategy == "tightened" and self._tightening is not None:
+            attempt = replace(attempt, tightened_from=self._tightening.summary)
         return with_metrics(self.problem, attempt, self._measure)
 
     def _calibrated(self, best: Attempt, attempts: list[Attempt]

@@ -34,17 +34,18 @@ def describe(attempt: Attempt) -> str:
 def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, float],
                  guess: Callable[[str, int], np.ndarray | None],
                  finish: Callable[[Attempt], Attempt],
-                 reporter, rescue: list[tuple[str, int]] = (), fallback: bool = True
-                 ) -> list[Attempt]:
+                 reporter, rescue: list[tuple[str, int]] = (),
+                 fallback: bool | Callable[[], bool] = True) -> list[Attempt]:
     """One attempt per (strategy, seed) in ``starts``; ``guess`` makes the free vector of a
     start (None: a rescue start that is not available) and ``finish`` adds metrics to an
     attempt. If none converged, the ``rescue`` starts one by one until one converges, then
-    (exact Hessian, if ``fallback``) the limited-memory fallback."""
+    (exact Hessian, if ``fallback``, or if ``fallback()`` once the rescue has run) the
+    limited-memory fallback."""
     done, guesses = [], []
 
     def attempt_from(strategy: str, seed: int) -> Attempt | None:
         reporter.stage(f"  solving from the {strategy} guess"
-                       f"{f' (seed {seed})' if strategy == 'random' else ''}"
+                       f"{f' (seed {seed})' if strategy in ('random', 'perturbed') else ''}"
                        f" at w_t {weights['tracking']:.6g}")
         free = guess(strategy, seed)
         if free is None:
@@ -69,6 +70,8 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
         attempt = attempt_from(strategy, seed)
         if attempt is not None and attempt.interrupted:
             return done
+    if callable(fallback):
+        fallback = fallback()
     if fallback and problem.hessian == "exact" and not any(a.converged for a in done):
         for k in sorted(range(len(done)), key=lambda k: done[k].infeasibility):
             done[k] = finish(_fall_back(problem, guesses[k], done[k], reporter))

@@ -1,0 +1,113 @@
+"""The tightened start: which bounds a task tightens, the continuation's steps (bisection
+on a stand-in problem with a known feasibility limit), bad input, and a small real
+no-counter-steer turn reached from the free turn."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from nohands.errors import InputError
+from nohands.ocp import Reporter, solve
+from nohands.ocp.tasks import make_task
+from nohands.ocp.tightened import MIN_STEP, relaxed_task, tighten, tightened_bounds
+from nohands.units import kmh
+
+QUIET = Reporter(quiet=True)
+DEG = np.pi / 180
+
+
+def test_the_no_countersteer_turn_tightens_steer_yaw_and_x():
+    task = make_task("turn-no-countersteer")
+    relaxed = {"steer": (-75 * DEG, 75 * DEG), "yaw": (-120 * DEG, 120 * DEG),
+               "x": (-0.2, 12.2), "y": (-0.5, 12.5), "roll": (-45 * DEG, 45 * DEG)}
+    bounds = dict(relaxed, steer=(0.0, 75 * DEG), yaw=(0.0, 135 * DEG), x=(0.0, 12.5))
+    pairs = tightened_bounds(task, bounds, relaxed)
+    assert set(pairs) == {"steer", "yaw", "x"}  # y is the task's but no tighter; roll not its
+    assert pairs["steer"] == (relaxed["steer"], (0.0, 75 * DEG))
+    assert relaxed_task(task, set(pairs)).bounds == (("y", -0.5, 12.5),)
+    crosswind = make_task("crosswind", speed=5.0)  # its y bound is looser than the path's
+    assert tightened_bounds(crosswind, {"y": (-1.5, 1.5)}, {"y": (-0.5, 0.5)}) == {}
+
+
+class _Problem:
+    """A stand-in: one state ``steer`` on 5 nodes, bounded by its task."""
+
+    state_names = ("steer",)
+
+    def __init__(self, task):
+        self.bounds = dict(((n, (lo, hi)) for n, lo, hi in task.bounds))
+        self.bounds.setdefault("steer", (-1.0, 1.0))
+
+    def bound_arrays(self):
+        lo, hi = self.bounds["steer"]
+        return np.full(5, lo), np.full(5, hi)
+
+    def unpack(self, free):
+        return free.reshape(5, 1), np.zeros((5, 0))
+
+
+def _attempt(free, converged, lower):
+    return SimpleNamespace(free=free, converged=converged, interrupted=False,
+                           status_message="", iterations=1, objective=-lower,
+                           infeasibility=0.0)
+
+
+def test_the_continuation_halves_a_failing_step_and_keeps_the_last_converged_point():
+    """Steer >= 0 wanted; the relaxed optimum reaches -0.8; anything tighter than -0.3 fails:
+    the steps stop within MIN_STEP of the way short of -0.3, never past it."""
+    task = make_task("turn-no-countersteer", bounds={"steer": (0.0, 1.0)})
+    pairs = {"steer": ((-1.0, 1.0), (0.0, 1.0))}
+
+    def solve_stand_in(problem, free):
+        lower = problem.bounds["steer"][0]
+        if lower == -1.0:  # the relaxed task
+            return _attempt(np.array([0.0, -0.8, -0.5, 0.2, 0.0]), True, lower)
+        assert np.all(free >= lower)  # each start is clipped into its step's bounds
+        return _attempt(np.maximum(free, lower), lower <= -0.3, lower)
+
+    lines = []
+    found = tighten(task, pairs, _Problem, lambda p: np.zeros(5), solve_stand_in, lines.append)
+    fractions = [s["fraction"] for s in found.steps]
+    assert fractions[:4] == ["relaxed", 0.5, 1.0, 0.75]
+    assert all(f == "relaxed" or f <= 1.0 for f in fractions)
+    reached = found.summary["reached"]["steer"][0]
+    assert -0.3 - 0.8 * MIN_STEP <= reached <= -0.3
+    assert found.free.min() == pytest.approx(reached)
+    assert found.stopped_short and 0.5 <= found.summary["fraction_reached"] < 1.0
+    assert len(lines) == len(found.steps) and "NOT converged" in lines[2]
+    converged = [s for s in found.steps[1:] if s["converged"]]
+    assert all(s["bounds"]["steer"][0] <= -0.3 for s in converged)
+
+
+def test_a_relaxed_task_that_fails_gives_no_reached_bounds():
+    task = make_task("turn-no-countersteer")
+    found = tighten(task, {"steer": ((-1.0, 1.0), (0.0, 1.0))}, _Problem,
+                    lambda p: np.zeros(5), lambda p, f: _attempt(f, False, -1.0), print)
+    assert found.summary["reached"] is None and len(found.steps) == 1
+    assert not found.stopped_short  # no evidence about the task: the fallback still runs
+
+
+def test_the_tightened_guess_needs_a_tightened_bound(data_path):
+    with pytest.raises(InputError, match="needs a task that bounds a variable more tightly"):
+        solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=30, guess="tightened",
+              reporter=QUIET)
+
+
+def test_a_small_no_countersteer_turn_from_the_free_turn(data_path):
+    """Single-Pin, default profile, 60 nodes: the continuation starts from the converged
+    free turn and every converged step respects its bounds, which lie between the free
+    turn's reach and the task's; the start records the steps."""
+    result = solve("single-pin", "turn-no-countersteer", nodes=60, guess="tightened",
+                   max_iter=150, reporter=QUIET)
+    start = result.starts[0]
+    steps = start["tightened_from"]["steps"]
+    assert start["strategy"] == "tightened" and steps[0]["fraction"] == "relaxed"
+    assert steps[0]["converged"] and len(steps) >= 2
+    for step in steps[1:]:
+        low = step["bounds"]["steer"][0]
+        assert steps[0]["bounds"]["steer"][0] < low <= 0.0
+    reached = start["tightened_from"]["reached"]
+    last = next(s for s in reversed(steps) if s["converged"])
+    assert reached == last["bounds"]
