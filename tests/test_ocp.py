@@ -167,18 +167,18 @@ def small_problem(data_path):
 @pytest.mark.parametrize("strategy", GUESSES)
 def test_every_guess_strategy_runs(small_problem, strategy):
     problem, simulator = small_problem
-    previous = None
-    if strategy in ("previous", "lifted"):  # lifted: any named solution (a nested optimum)
-        first, _ = problem.nlp.solve(initial_guess(problem, "path"))
-        states, inputs = problem.unpack(first)
+    previous = first = None
+    if strategy in ("previous", "lifted", "tightened"):  # lifted: any named solution (a
+        first, _ = problem.nlp.solve(initial_guess(problem, "path"))  # nested optimum),
+        states, inputs = problem.unpack(first)  # tightened: any free vector (an end point)
         previous = Solution(problem.times, states, problem.state_names, inputs,
                             problem.input_names, np.zeros((problem.nodes, 0)), ())
     guess = initial_guess(problem, strategy, seed=1, previous=previous, simulator=simulator,
-                          lifted=previous)
+                          lifted=previous, tightened=first)
     assert guess.shape == (problem.nlp.num_free,) and np.all(np.isfinite(guess))
     free, info = problem.nlp.solve(guess)
     assert np.all(np.isfinite(free)) and info["status"] in range(-10, 10)
-    if strategy in ("path", "previous", "lifted"):
+    if strategy in ("path", "previous", "lifted", "tightened"):
         assert info["status"] in (0, 1)
 
 
