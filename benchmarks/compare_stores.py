@@ -11,16 +11,15 @@ table-3.1 --workers 1 --out B``, then
 from __future__ import annotations
 
 import argparse
-import json
-import sqlite3
 from pathlib import Path
 
+from nohands.errors import InputError
+from nohands.studies.results import open_store
 
-def cases(store: Path) -> dict[str, tuple[str, dict, dict]]:
-    with sqlite3.connect(store / "catalogue.sqlite") as db:
-        rows = db.execute("SELECT id, status, metrics, outcome FROM cases").fetchall()
-    return {cid: (status, json.loads(metrics or "{}"), json.loads(outcome or "{}"))
-            for cid, status, metrics, outcome in rows}
+
+def cases(store: Path) -> dict[str, dict]:
+    """The cases of an existing store by id (``open_store``'s one-line errors otherwise)."""
+    return {row["id"]: row for row in open_store(store)[0].rows()}
 
 
 def relative(a, b) -> float:
@@ -32,15 +31,19 @@ def main() -> None:
     parser.add_argument("first", type=Path)
     parser.add_argument("second", type=Path)
     args = parser.parse_args()
-    first, second = cases(args.first), cases(args.second)
+    try:
+        first, second = cases(args.first), cases(args.second)
+    except InputError as exc:
+        parser.exit(2, f"compare_stores: error: {exc}\n")
     common = sorted(set(first) & set(second))
     print(f"{len(first)} and {len(second)} cases, {len(common)} in both")
-    statuses = [cid for cid in common if first[cid][0] != second[cid][0]]
+    statuses = [cid for cid in common if first[cid]["status"] != second[cid]["status"]]
     print(f"status differs: {len(statuses)}")
-    for name, part, key in (("energy", 1, "energy_J"), ("objective", 2, "objective")):
-        pairs = [(relative(first[c][part][key], second[c][part][key]), c) for c in common
-                 if first[c][part].get(key) is not None and
-                 second[c][part].get(key) is not None]
+    for name, column, key in (("energy", "metrics", "energy_J"),
+                              ("objective", "outcome", "objective")):
+        values = [((first[c][column] or {}).get(key), (second[c][column] or {}).get(key), c)
+                  for c in common]
+        pairs = [(relative(a, b), c) for a, b, c in values if a is not None and b is not None]
         worst = max(pairs, default=(0.0, "-"))
         print(f"{name}: {len(pairs)} compared, {sum(d > 0 for d, _ in pairs)} differ, "
               f"largest relative difference {worst[0]:.3g} ({worst[1]})")

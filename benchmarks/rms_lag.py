@@ -13,13 +13,13 @@ Run: ``.venv/bin/python benchmarks/rms_lag.py STORE_FOLDER [--out FILE.md]``
 from __future__ import annotations
 
 import argparse
-import json
-import sqlite3
 from pathlib import Path
 
 import numpy as np
 
+from nohands.errors import InputError
 from nohands.ocp.paths import LaneSwitch
+from nohands.studies.results import open_store
 
 
 def decompose(run: Path, first: int) -> dict[str, float]:
@@ -44,26 +44,32 @@ def main() -> None:
     parser.add_argument("store", type=Path)
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    with sqlite3.connect(args.store / "catalogue.sqlite") as db:
-        rows = db.execute("SELECT spec, outcome, metrics, run FROM cases WHERE run IS NOT NULL"
-                          ).fetchall()
+    try:
+        rows = [r for r in open_store(args.store)[0].rows()
+                if r["run"] and r["spec"]["task"] == "lane-switch"]
+    except InputError as exc:
+        parser.exit(2, f"rms_lag: error: {exc}\n")
     lines = ["| model | speed [km/h] | w_t | thesis RMS [m] | longitudinal [m] | "
              "geometric [m] | RMS, points from the start's node [m] |",
              "|---|---|---|---|---|---|---|"]
-    for spec, outcome, metrics, run in sorted(
-            rows, key=lambda r: (json.loads(r[0])["model"], json.loads(r[0])["speed"])):
-        spec, outcome, metrics = json.loads(spec), json.loads(outcome), json.loads(metrics)
-        if spec["task"] != "lane-switch":
-            continue
-        parts = decompose(Path(run), int(outcome.get("first_node", 0)))
-        assert abs(parts["rms"] - metrics["rms_m"]) < 1e-9, (run, parts, metrics["rms_m"])
+    for row in sorted(rows, key=lambda r: (r["spec"]["model"], r["spec"]["speed"])):
+        spec, outcome, metrics = row["spec"], row["outcome"], row["metrics"]
+        try:
+            parts = decompose(Path(row["run"]), int(outcome.get("first_node", 0)))
+        except (OSError, KeyError, ValueError) as exc:
+            parser.exit(2, f"rms_lag: error: case {row['id']}: its run folder {row['run']} "
+                           f"does not hold a readable solution ({exc})\n")
+        assert abs(parts["rms"] - metrics["rms_m"]) < 1e-9, (row["run"], parts)
         lines.append(f"| {spec['model']} | {spec['speed']:g} | "
                      f"{outcome['tracking_weight']:.4g} | {parts['rms']:.4f} | "
                      f"{parts['longitudinal']:.4f} | {parts['geometric']:.4f} | "
                      f"{parts['aligned']:.4f} |")
     text = "\n".join(lines) + "\n"
     if args.out:
-        args.out.write_text(text)
+        try:
+            args.out.write_text(text)
+        except OSError as exc:
+            parser.exit(2, f"rms_lag: error: cannot write {args.out} ({exc.strerror})\n")
     print(text, end="")
 
 

@@ -22,8 +22,8 @@ from nohands.errors import InputError
 from nohands.studies.store import Store
 
 __all__ = ["COLUMNS", "SCHEMAS", "STATUSES", "SWEEP_COLUMNS", "export_table", "find_stores",
-           "load_rows", "parse_where", "print_catalogue", "print_table", "problems", "run_inputs",
-           "study_rows", "survey", "to_json"]
+           "load_rows", "open_store", "parse_where", "print_catalogue", "print_table",
+           "problems", "run_inputs", "study_rows", "survey", "to_json"]
 
 SCHEMAS = {command: f"nohands.{command}/1"
            for command in ("solve", "stability", "params", "results", "fit-seat")}
@@ -37,7 +37,9 @@ SWEEP_COLUMNS = ("id", "status", "model", "task", "speed", "duration", "profile"
                  "iterations", "solve_s")
 
 
-def _store_of(target: str | Path) -> tuple[Store, str | None]:
+def open_store(target: str | Path) -> tuple[Store, str | None]:
+    """The existing store of a store folder or study file, and the study's name (None for a
+    folder); an ``InputError`` where there is none or it is not a store."""
     path = Path(target)
     name = None
     if path.suffix == ".toml":
@@ -232,7 +234,7 @@ def _open_stores(stores: list[Path]) -> list[Store]:
     opened = []
     for path in stores:
         try:
-            opened.append(_store_of(path)[0])
+            opened.append(open_store(path)[0])
         except InputError as exc:
             print(f"warning: skipped {path}: {exc}", file=sys.stderr)
     return opened
@@ -245,7 +247,7 @@ def load_rows(target: str | Path, where: str | None = None) -> list[dict]:
     sql, params = parse_where(where) if where is not None else (None, ())
     stores = find_stores(target)
     if stores is None:
-        store, study = _store_of(target)
+        store, study = open_store(target)
         return _flat_rows(store, study, sql, params)
     return [{"store": str(store.root), **row} for store in _open_stores(stores)
             for row in _flat_rows(store, None, sql, params)]

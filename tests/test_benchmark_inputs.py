@@ -1,0 +1,49 @@
+"""The benchmark scripts that read result stores: bad input is one line and exit 2."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nohands.studies.store import Store
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _run(script: str, *args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(BENCHMARKS / script), *map(str, args)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def _corrupt(tmp_path: Path) -> Path:
+    folder = tmp_path / "corrupt"
+    folder.mkdir()
+    (folder / "catalogue.sqlite").write_text("not a database")
+    return folder
+
+
+def _missing_run(tmp_path: Path) -> Path:
+    store = Store(tmp_path / "store")
+    store.add("s", {"a": {"task": "lane-switch", "model": "single-pin", "speed": 3.0}})
+    assert store.claim("a")
+    store.finish("a", "converged", run=str(tmp_path / "gone"), metrics={"rms_m": 0.1},
+                 outcome={"first_node": 0, "tracking_weight": 1.0})
+    return store.root
+
+
+@pytest.mark.parametrize("script, args, message", [
+    ("compare_stores.py", ("{tmp}/none", "{tmp}/none"), "no result store at"),
+    ("compare_stores.py", ("{corrupt}", "{corrupt}"), "is not an SQLite database"),
+    ("rms_lag.py", ("{tmp}/none",), "no result store at"),
+    ("rms_lag.py", ("{corrupt}",), "is not an SQLite database"),
+    ("rms_lag.py", ("{missing_run}",), "does not hold a readable solution"),
+    ("rms_lag.py", ("{empty}", "--out", "{tmp}/no/such/folder/out.md"), "cannot write"),
+])
+def test_bad_input_is_one_line(tmp_path, script, args, message):
+    places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
+              "missing_run": _missing_run(tmp_path), "empty": Store(tmp_path / "empty").root}
+    done = _run(script, *(a.format(**places) for a in args))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and message in lines[0], done.stderr
