@@ -111,3 +111,18 @@ def test_a_small_no_countersteer_turn_from_the_free_turn(data_path):
     reached = start["tightened_from"]["reached"]
     last = next(s for s in reversed(steps) if s["converged"])
     assert reached == last["bounds"]
+
+
+def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
+    """Double-Pin, 60 nodes: the continuation reaches the task's bounds, and the task's own
+    attempt, warm-started from that step, stays at its optimum (a cold restart from the
+    same point ended 0.66 % higher)."""
+    result = solve("double-pin", "turn-no-countersteer", nodes=60, guess="tightened",
+                   max_iter=150, reporter=QUIET)
+    (start,) = result.starts
+    found = start["tightened_from"]
+    assert result.converged and found["fraction_reached"] == 1.0
+    last = found["steps"][-1]
+    assert last["fraction"] == 1.0 and last["converged"]
+    assert result.outcome.objective == pytest.approx(last["objective"], rel=1e-8)
+    assert start["iterations"] <= 10  # warm: a few iterations at a small barrier

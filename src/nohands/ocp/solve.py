@@ -168,7 +168,14 @@ class _Run:
     def _solve_starts(self) -> list[Attempt]:
         return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
                             self._guess, self._finish, self.reporter, self._rescue(),
-                            self._fallback)
+                            self._fallback, self._warm)
+
+    def _warm(self, strategy: str) -> Attempt | None:
+        """The tightened start warm-starts from its continuation's step at the task's own
+        bounds, if one converged (a cold restart there can leave that optimum)."""
+        if strategy == "tightened" and self._tightening is not None:
+            return self._tightening.final
+        return None
 
     def _fallback(self) -> bool:
         """Whether the limited-memory fallback runs: not after a bound continuation that
@@ -181,23 +188,20 @@ class _Run:
         return self.fallback
 
     def _guess(self, strategy: str, seed: int) -> np.ndarray | None:
-        """A start's free vector; None for a lifted rescue whose nested model did not
-        converge."""
-        lifted = None
-        if strategy == "lifted":  # the nested solve is not set-up time
+        """A start's free vector; None for a lifted or tightened rescue that found nothing
+        to start from (a nested model or a relaxed task that did not converge)."""
+        lifted = tightened = None
+        if strategy in RESCUE:  # their solves are not set-up time
             self.timings.setdefault("setup_s", time.perf_counter() - self.started)
-            chosen = "lifted" in {s for s, _ in self._starts()}
-            lifted = self.lifted(full=chosen and self.fallback)
-            if not (chosen or lifted.summary["converged"] or lifted.interrupted):
+            chosen = strategy in {s for s, _ in self._starts()}
+            if strategy == "lifted":
+                lifted = self.lifted(full=chosen and self.fallback)
+                found = lifted.summary["converged"] or lifted.interrupted
+            else:
+                tightening = self.tightening()
+                tightened, found = tightening.free, tightening.summary["reached"] is not None
+            if not (chosen or found):
                 return None
-        tightened = None
-        if strategy == "tightened":
-            self.timings.setdefault("setup_s", time.perf_counter() - self.started)
-            tightening = self.tightening()
-            if tightening.summary["reached"] is None and strategy not in {
-                    s for s, _ in self._starts()}:
-                return None
-            tightened = tightening.free
         guess = initial_guess(self.problem, strategy, seed, self.previous,
                               self.simulator() if strategy == "simulated" else None, lifted,
                               tightened)

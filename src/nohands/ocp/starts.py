@@ -35,9 +35,12 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
                  guess: Callable[[str, int], np.ndarray | None],
                  finish: Callable[[Attempt], Attempt],
                  reporter, rescue: list[tuple[str, int]] = (),
-                 fallback: bool | Callable[[], bool] = True) -> list[Attempt]:
+                 fallback: bool | Callable[[], bool] = True,
+                 warm: Callable[[str], Attempt | None] = lambda strategy: None
+                 ) -> list[Attempt]:
     """One attempt per (strategy, seed) in ``starts``; ``guess`` makes the free vector of a
-    start (None: a rescue start that is not available) and ``finish`` adds metrics to an
+    start (None: a rescue start that is not available), ``warm(strategy)`` an attempt of the
+    same NLP to warm-start it from (None: a cold start), and ``finish`` adds metrics to an
     attempt. If none converged, the ``rescue`` starts one by one until one converges, then
     (exact Hessian, if ``fallback``, or if ``fallback()`` once the rescue has run) the
     limited-memory fallback."""
@@ -52,8 +55,8 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
             reporter.stage(f"    no {strategy} guess: skipped")
             return None
         guesses.append(free)
-        attempt = finish(replace(run_ipopt(problem, free, weights), strategy=strategy,
-                                 seed=seed))
+        attempt = finish(replace(run_ipopt(problem, free, weights, warm=warm(strategy)),
+                                 strategy=strategy, seed=seed))
         reporter.stage(describe(attempt))
         done.append(attempt)
         return attempt

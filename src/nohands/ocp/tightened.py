@@ -54,10 +54,12 @@ def _step_bounds(reach: dict[str, tuple[float, float]], pairs: dict, fraction: f
 @dataclasses.dataclass(frozen=True)
 class Tightening:
     """The continuation's outcome: the last converged free vector (the relaxed task's end
-    point if it did not converge) and each step's record."""
+    point if it did not converge), each step's record and, if a step reached the task's
+    bounds, its attempt (an optimum of the task's own NLP, to warm-start from)."""
 
     free: np.ndarray | None
     steps: list[dict]
+    final: object | None = None
 
     @property
     def summary(self) -> dict:
@@ -107,7 +109,7 @@ def tighten(task, pairs: dict, make_problem: Callable, guess: Callable, solve: C
             free, done = attempt.free, fraction
         else:
             step /= 2
-    return Tightening(free, steps)
+    return Tightening(free, steps, attempt if done == 1.0 else None)
 
 
 def _record(fraction, bounds: dict, attempt) -> dict:
