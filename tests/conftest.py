@@ -6,15 +6,21 @@ each file runs on one worker, so a file's module fixtures are built once and the
 let opty compile into the shared ``opty`` cache folder (opty numbers its modules without a
 lock) never run in two processes at once. ``-n 0`` runs in this process (for ``--pdb``).
 The workers share the on-disk cache (``$NOHANDS_CACHE_DIR``); an entry is built by one of
-them while the other waits for it (``nohands.files.locked``).
+them while the other waits for it (``nohands.files.locked``). The exact backend's code is
+compiled quick only (``NOHANDS_COMPILE=quick`` unless set): a background optimised compile per
+model would take the cores the tests run on; tests/test_native.py covers the other modes.
 """
 from __future__ import annotations
+
+import os
 
 import pytest
 
 from nohands.config import ModelSpec, parse_model
 from nohands.data import require_data
 from nohands.model import build_model
+
+os.environ.setdefault("NOHANDS_COMPILE", "quick")
 
 # Files started first (longest first: a long file started last would end the run alone);
 # the others follow in their usual order.

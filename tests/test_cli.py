@@ -40,6 +40,14 @@ def test_bad_input_is_one_line(capsys, data_path, argv, message):
     assert len(lines) == 1 and lines[0].startswith("nohands: error: ") and message in lines[0]
 
 
+def test_bad_compile_mode_is_one_line(capsys, monkeypatch):
+    monkeypatch.setenv("NOHANDS_COMPILE", "fast")
+    code, out, err = run(capsys, "params")
+    assert code == 2 and out == ""
+    assert err.strip() == ("nohands: error: NOHANDS_COMPILE='fast' is not one of auto, quick, "
+                           "optimised")
+
+
 def test_missing_data_directory(capsys, monkeypatch, tmp_path):
     monkeypatch.setenv("NOHANDS_DATA_DIR", str(tmp_path / "nowhere"))
     code, _, err = run(capsys, "params")

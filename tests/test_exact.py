@@ -157,26 +157,19 @@ def test_compiled_code_is_cached_and_survives_corruption(data_path, tmp_path, mo
     first = interval_functions(model)
     again = interval_functions(model)
     assert not again.compiled and again.constants == first.constants
+    assert first.level == again.level == "quick"  # NOHANDS_COMPILE=quick in the tests
     # this model's entries only: other processes (pytest-xdist workers) write into the folder
     entries = list(cache_dir("casadi").glob(f"{_key(model, 'backward-euler')}.*"))
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
-    for entry in entries:
+    for entry in entries:  # the sparsity patterns unreadable, the library cut short
         target = cache_dir("casadi") / entry.name
+        data = entry.read_bytes()
         target.write_bytes(b"not an archive" if entry.suffix == ".npz" else
-                           entry.read_bytes())
-    # The C code and the sparsity patterns are generated again; the compiler is stood in for
-    # by a copy of the library the same code compiled to before (a real compile, 30-60 s, is
-    # tested in test_faults_cache.py and by every first solve of a model).
-    (library,) = (entry for entry in entries if entry.suffix == ".so")
-    compiler = tmp_path / "cc"
-    compiler.write_text('#!/bin/sh\nwhile [ "$#" -gt 0 ]; do\n'
-                        f'  if [ "$1" = -o ]; then cp "{library}" "$2"; exit; fi; shift\n'
-                        'done\nexit 1\n')
-    compiler.chmod(0o755)
-    monkeypatch.setenv("CC", str(compiler))
+                           data[:len(data) // 2] if entry.suffix == ".so" else data)
     rebuilt = interval_functions(model)
     assert rebuilt.compiled
     np.testing.assert_array_equal(rebuilt.hess_rows, first.hess_rows)
+    assert not interval_functions(model).compiled
 
 
 def _plain(nlp, problem):

@@ -3,16 +3,13 @@
 A truncated compiled library crashed the process that loaded it (SIGBUS), a cut-short
 simulator source failed with ``KeyError: 'vel'`` and a cut-short model pickle with an
 unpickling error. The loading runs in a subprocess, so a crash fails the test instead of
-killing pytest. One real compile of the smallest model (the bicycle alone, about 20-40 s)
-makes the entries; the rebuild of the
-library after truncation is stood in for by restoring that compile's output (compiling the
-same code again gives the same library), the model and simulator are really rebuilt.
+killing pytest. The smallest model (the bicycle alone) is built and its code compiled (quick,
+a few seconds) for real, and really rebuilt after the truncation.
 """
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -24,23 +21,12 @@ import pytest
 from nohands.files import atomic_write, is_sealed, locked, seal
 
 SCRIPT = """
-import json, os, shutil, sys
-from pathlib import Path
+import json
 from nohands.config import ModelSpec
 from nohands.model import build_model
 from nohands.analysis import simulate
 from nohands.ocp import exact
-from nohands.files import seal
 
-good = os.environ.get("GOOD_LIBRARY")
-generated = []
-if good:  # stand-in for recompiling: the library this code compiled to before
-    def _generate(model, method, library, patterns):
-        generated.append(library.name)
-        shutil.copy(Path(good) / library.name, library)
-        shutil.copy(Path(good) / patterns.name, patterns)
-        seal(library, patterns)
-    exact._generate = _generate
 model = build_model(ModelSpec(rider=None))  # the bicycle alone: the smallest model
 namespace = {}
 import numpy as np
@@ -49,8 +35,7 @@ exec(simulate._code(model), namespace)
 functions = exact.interval_functions(model)
 print(json.dumps({"model_from_cache": bool(getattr(model, "from_cache", False)),
                   "simulator": all(k in namespace for k in ("dyn", "vel", "acc")),
-                  "compiled": functions.compiled, "generated": generated,
-                  "residual_inputs": functions.residual.n_in()}))
+                  "compiled": functions.compiled, "residual_inputs": functions.residual.n_in()}))
 """
 
 
@@ -71,21 +56,16 @@ def _cut(path: Path) -> None:
 def test_cut_short_entries_are_rebuilt(tmp_path, monkeypatch):
     cache = tmp_path / "cache"
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(cache))
-    monkeypatch.delenv("GOOD_LIBRARY", raising=False)
+    monkeypatch.setenv("NOHANDS_COMPILE", "quick")
     first = _load(dict(os.environ))
     assert first["compiled"] and first["simulator"]
     (library,) = (cache / "casadi").glob("*.so")
-    good = tmp_path / "good"
-    good.mkdir()
-    for path in (library, library.with_suffix(".npz")):
-        shutil.copy(path, good / path.name)
     entries = [library, *(cache / "simulator").glob("*.py"), *(cache / "models").glob("*.pkl")]
     assert len(entries) == 3
     for path in entries:
         _cut(path)
-    second = _load(dict(os.environ, GOOD_LIBRARY=str(good)))
-    assert second["generated"] == [library.name] and second["compiled"]
-    assert not second["model_from_cache"] and second["simulator"]
+    second = _load(dict(os.environ))
+    assert second["compiled"] and not second["model_from_cache"] and second["simulator"]
     assert second["residual_inputs"] == first["residual_inputs"]
     third = _load(dict(os.environ))  # the rebuilt entries are sealed and used
     assert not third["compiled"] and third["model_from_cache"] and third["simulator"]

@@ -85,14 +85,19 @@ def is_sealed(*paths: str | Path) -> bool:
 
 
 @contextmanager
-def locked(path: str | Path) -> Iterator[None]:
+def locked(path: str | Path, wait: bool = True) -> Iterator[bool]:
     """Hold an exclusive lock on the cache entry ``path`` (a ``.lock`` file beside it) in the
-    block; other processes (and other open handles) wait for it."""
+    block; other processes (and other open handles) wait for it. With ``wait=False`` the
+    block runs at once and gets False (and no lock) when another holder has it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_name(path.name + ".lock"), "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
         try:
-            yield
+            fcntl.flock(handle, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)

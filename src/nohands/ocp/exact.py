@@ -4,7 +4,8 @@ The model's implicit equations ``f(x, x', r, known; p) = 0`` become CasADi funct
 collocation interval (nodes k-1 and k): the residual, its Jacobian and the lower triangle of
 the Hessian of ``lambda^T f``, all with respect to the interval's variables
 ``v = (x_k, x_{k-1}, r_k, r_{k-1})``. They are generated as C once per model and method,
-compiled and cached on disk, and evaluated over all intervals in one call (CasADi ``map``).
+compiled (``nohands.native``: quick first, optimised later) and cached on disk, and
+evaluated over all intervals in one call (CasADi ``map``).
 The discretisation is opty's (backward Euler: f at node k; midpoint: at the average of k-1
 and k), so both backends pose the same NLP. IPOPT is the same cyipopt build as opty's.
 """
@@ -12,8 +13,6 @@ from __future__ import annotations
 
 import inspect
 import os
-import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass
@@ -29,13 +28,13 @@ from nohands.data import cache_dir
 from nohands.errors import ComputationError
 from nohands.files import content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
+from nohands.native import library_for
 from nohands.ocp.buffers import MappedBuffer
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
 INFINITY = 1e20  # IPOPT's "no bound"
-CODE_FORMAT = 1
-COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
+CODE_FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -52,26 +51,79 @@ class IntervalFunctions:
     constants: tuple[str, ...]
     compile_s: float
     compiled: bool
+    level: str  # the compiled code's: "quick" or "optimised" (nohands.native)
+
+
+_UNARY = {"sin": "sin", "cos": "cos", "tan": "tan", "exp": "exp", "log": "log", "Abs": "fabs",
+          "sign": "sign", "asin": "asin", "acos": "acos", "atan": "atan"}
+
+
+def _to_casadi(expressions, leaves: dict):
+    """CasADi SX of the SymPy ``expressions``, each distinct subexpression translated once
+    (``leaves`` maps symbols and functions of time to SX); an operation CasADi lacks is a
+    ComputationError."""
+    import casadi as ca
+
+    done = dict(leaves)
+    for root in expressions:
+        stack = [root]
+        while stack:
+            e = stack[-1]
+            if e in done:
+                stack.pop()
+                continue
+            pending = [a for a in e.args if a not in done] if not e.is_Number else []
+            if pending:
+                stack.extend(pending)
+                continue
+            stack.pop()
+            args = [done[a] for a in e.args]
+            if e.is_Number:
+                done[e] = float(e)
+            elif e.is_Add:
+                done[e] = sum(args[1:], args[0])
+            elif e.is_Mul:
+                product = args[0]
+                for a in args[1:]:
+                    product = product * a
+                done[e] = product
+            elif e.is_Pow:
+                done[e] = _power(args[0], e.exp, args[1])
+            elif type(e).__name__ in _UNARY:
+                done[e] = getattr(ca, _UNARY[type(e).__name__])(args[0])
+            elif type(e).__name__ == "atan2":
+                done[e] = ca.atan2(*args)
+            else:
+                raise ComputationError(f"the exact backend cannot translate {type(e).__name__} "
+                                       "in the equations of motion")
+    return [done[e] for e in expressions]
+
+
+def _power(base, exponent, translated):
+    """``base ** exponent`` in the cheapest CasADi form for the common SymPy exponents."""
+    import casadi as ca
+
+    if exponent == 2:
+        return base * base
+    if exponent == -1:
+        return 1 / base
+    if exponent == sm.S.Half:
+        return ca.sqrt(base)
+    if exponent == -sm.S.Half:
+        return 1 / ca.sqrt(base)
+    if exponent.is_Integer:
+        return ca.constpow(base, int(exponent))
+    return base ** translated
 
 
 def _casadi_functions(model, method: str):
-    """Symbolic CasADi (SX) functions of one interval built from the model's SymPy EoM."""
+    """Symbolic CasADi (SX) functions of one interval built from the model's SymPy EoM
+    (translated node by node, then CasADi's common-subexpression elimination)."""
     import casadi as ca
 
     t = dynamicsymbols._t
     n, m, nk = len(model.states), len(model.inputs), len(model.known)
-    x, xd = sm.symbols(f"x:{n}"), sm.symbols(f"xd:{n}")
-    r, k = sm.symbols(f"r:{m}"), sm.symbols(f"k:{nk}")
     constants = sorted(model.constants, key=lambda s: s.name)
-    replace = {s.diff(t): d for s, d in zip(model.states, xd, strict=True)}
-    replace.update(zip(model.states, x, strict=True))
-    replace.update(zip(model.inputs.values(), r, strict=True))
-    replace.update(zip(model.known.values(), k, strict=True))
-    functions = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "sqrt": ca.sqrt,
-                 "Abs": ca.fabs, "exp": ca.exp, "log": ca.log, "atan2": ca.atan2,
-                 "asin": ca.asin, "acos": ca.acos, "atan": ca.atan, "sign": ca.sign}
-    eom = sm.lambdify((x, xd, r, k, constants), list(model.eom.xreplace(replace)),
-                      modules=[functions], cse=True)
     cur, prev = ca.SX.sym("x", n), ca.SX.sym("xp", n)
     r_cur, r_prev = ca.SX.sym("r", m), ca.SX.sym("rp", m)
     k_cur, k_prev = ca.SX.sym("k", nk), ca.SX.sym("kp", nk)
@@ -80,12 +132,13 @@ def _casadi_functions(model, method: str):
         at, inputs, known = cur, r_cur, k_cur
     else:
         at, inputs, known = (cur + prev) / 2, (r_cur + r_prev) / 2, (k_cur + k_prev) / 2
-
-    def elements(v):
-        return [v[i] for i in range(v.shape[0])]
-
-    residual = ca.vertcat(*eom(elements(at), elements((cur - prev) / h), elements(inputs),
-                               elements(known), elements(p)))
+    rates = (cur - prev) / h
+    leaves = {s: at[i] for i, s in enumerate(model.states)}
+    leaves.update({s.diff(t): rates[i] for i, s in enumerate(model.states)})
+    leaves.update({s: inputs[i] for i, s in enumerate(model.inputs.values())})
+    leaves.update({s: known[i] for i, s in enumerate(model.known.values())})
+    leaves.update({s: p[i] for i, s in enumerate(constants)})
+    residual = ca.cse(ca.vertcat(*_to_casadi(list(model.eom), leaves)))
     v, kk = ca.vertcat(cur, prev, r_cur, r_prev), ca.vertcat(k_cur, k_prev)
     lam = ca.SX.sym("lam", residual.shape[0])
     jac = ca.jacobian(residual, v)
@@ -93,32 +146,35 @@ def _casadi_functions(model, method: str):
     jr, jc = jac.sparsity().get_triplet()
     hr, hc = hess.sparsity().get_triplet()
     built = (ca.Function("nh_residual", [v, kk, p, h], [residual]),
-             ca.Function("nh_jacobian", [v, kk, p, h], [ca.vertcat(*jac.nonzeros())]),
-             ca.Function("nh_hessian", [v, kk, p, h, lam], [ca.vertcat(*hess.nonzeros())]))
+             ca.Function("nh_jacobian", [v, kk, p, h], [ca.cse(ca.vertcat(*jac.nonzeros()))]),
+             ca.Function("nh_hessian", [v, kk, p, h, lam],
+                         [ca.cse(ca.vertcat(*hess.nonzeros()))]))
     return built, (jr, jc, hr, hc), tuple(s.name for s in constants)
 
 
 def _key(model, method: str) -> str:
     payload = {"model": model_cache_key(model.spec), "method": method,
-               "format": CODE_FORMAT, "flags": COMPILE_FLAGS,
-               "source": inspect.getsource(_casadi_functions),
+               "format": CODE_FORMAT,
+               "source": [inspect.getsource(f) for f in (_casadi_functions, _to_casadi, _power)],
                "versions": {name: version(name) for name in ("casadi", "sympy")}}
     return content_key(payload)
 
 
 def interval_functions(model, method: str = "backward-euler") -> IntervalFunctions:
-    """The compiled interval functions of ``model`` (generated and compiled on a cache miss;
-    a corrupted cache entry is rebuilt)."""
+    """The compiled interval functions of ``model``: C and sparsity generated on a cache
+    miss, the library compiled quick or optimised by ``nohands.native.library_for``; a
+    corrupted cache entry is rebuilt."""
     import casadi as ca
 
     folder = cache_dir("casadi")
     key = _key(model, method)
-    library, patterns = folder / f"{key}.so", folder / f"{key}.npz"
-    start, compiled = time.perf_counter(), False
-    with locked(library):
-        if not is_sealed(library, patterns):
-            _generate(model, method, library, patterns)
-            compiled = True
+    source, patterns = folder / f"{key}.c", folder / f"{key}.npz"
+    start, generated = time.perf_counter(), False
+    with locked(source):
+        if not is_sealed(source, patterns):
+            _generate(model, method, source, patterns)
+            generated = True
+    library, level, compiled = library_for(source)
     try:
         with np.load(patterns) as data:
             sparsity = [data[name] for name in ("jr", "jc", "hr", "hc")]
@@ -126,39 +182,30 @@ def interval_functions(model, method: str = "backward-euler") -> IntervalFunctio
         loaded = [ca.external(name, str(library))
                   for name in ("nh_residual", "nh_jacobian", "nh_hessian")]
     except Exception:  # unreadable entry: rebuild once
-        library.unlink(missing_ok=True)
-        patterns.unlink(missing_ok=True)
-        if compiled:
+        for path in (source, patterns, library):
+            path.unlink(missing_ok=True)
+        if generated or compiled:
             raise
         return interval_functions(model, method)
     return IntervalFunctions(*loaded, *sparsity, constants, time.perf_counter() - start,
-                             compiled)
+                             generated or compiled, level)
 
 
-def _generate(model, method: str, library: Path, patterns: Path) -> None:
-    """Generate C for the interval functions, compile it, store library and sparsity."""
+def _generate(model, method: str, source: Path, patterns: Path) -> None:
+    """Generate the C of the interval functions and their sparsity; store and seal both."""
     import casadi as ca
 
     functions, (jr, jc, hr, hc), constants = _casadi_functions(model, method)
-    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        raise ComputationError("the exact backend needs a C compiler (cc or gcc) on PATH")
-    with tempfile.TemporaryDirectory(dir=library.parent) as work:
+    with tempfile.TemporaryDirectory(dir=source.parent) as work:
         generator = ca.CodeGenerator("nh_interval.c", {"with_header": False})
         for function in functions:
             generator.add(function)
         generator.generate(work + os.sep)
-        target = Path(work) / library.name
-        result = subprocess.run([compiler, *COMPILE_FLAGS, str(Path(work) / "nh_interval.c"),
-                                 "-o", str(target), "-lm"], capture_output=True, text=True)
-        if result.returncode != 0:
-            last = (result.stderr.strip().splitlines() or ["no message"])[-1]
-            raise ComputationError(f"compiling the exact-Hessian code failed: {last}")
         np.savez(Path(work) / "patterns.npz", jr=jr, jc=jc, hr=hr, hc=hc,
                  constants=np.array(constants))
         os.replace(Path(work) / "patterns.npz", patterns)
-        os.replace(target, library)
-    seal(library, patterns)
+        os.replace(Path(work) / "nh_interval.c", source)
+    seal(source, patterns)
 
 
 class ExactNLP(cyipopt.Problem):

@@ -112,7 +112,7 @@ class CollocationProblem:
             self._input_order = list(range(len(self.input_names)))
             functions = interval_functions(model, solver.method)
             self.codegen = {"codegen_compile_s": functions.compile_s,
-                            "compiled": functions.compiled}
+                            "compiled": functions.compiled, "code_level": functions.level}
             self.cost = self._objective()
             self.nlp = ExactNLP(self, functions)
         options = [("max_iter", solver.max_iter), ("tol", solver.tol),

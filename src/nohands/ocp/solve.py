@@ -123,10 +123,12 @@ class _Run:
                                      effort=spec.objective.effort)
         self.problem = self._make_problem(spec.task)
         self.timings.update(self.problem.codegen, problem_s=time.perf_counter() - mark)
+        level = self.timings.get("code_level")
         self.reporter.stage(
             f"  collocation problem: {self.timings['problem_s']:.1f} s (code generation and "
             f"{'compilation' if self.timings['compiled'] else 'cached compiled code'} "
-            f"{self.timings.get('codegen_compile_s', 0.0):.1f} s)")
+            f"{self.timings.get('codegen_compile_s', 0.0):.1f} s"
+            f"{f', {level} code' if level else ''})")
         if spec.previous is not None:
             self.previous = Solution.load(spec.previous)
 
@@ -385,26 +387,26 @@ def _nested_optimum(spec: RunSpec, reporter: Reporter, fallback: bool = True
 
 def _compile_note(model, solver) -> str:
     """What building the collocation problem will do and about how long it takes, or ""
-    when its compiled code is in the cache (the
-    benchmarks' codegen + compile times on 2 cores: 27 s for 18 states, 45 s for 22, 102 s
-    for 24, see benchmarks/RESULTS.md; about twice that on a busy machine)."""
-    states = len(model.state_names)
-    estimate = ("~30-60 s" if states <= 18 else "~45-90 s" if states <= 22 else
-                "~1.5-3 min")  # the upper ends: a busy machine
+    when its compiled code is in the cache (benchmarks/RESULTS.md, on 2 cores: the exact
+    backend's quick compilation 5-9 s for 18-24 states; opty's 48-113 s)."""
     if solver.backend == "opty":
-        return (f"opty's code generation and compilation ({estimate} or more on a first "
-                "solve of this model, less from opty's cache)")
+        states = len(model.state_names)
+        estimate = ("~1-2 min" if states <= 22 else "~2-4 min")  # the upper ends: a busy machine
+        return (f"opty's code generation and compilation ({estimate} on a first solve of "
+                "this model, less from opty's cache)")
     try:
         from nohands.data import cache_dir
+        from nohands.native import library_path
         from nohands.ocp.exact import _key
 
-        cached = (cache_dir("casadi") / f"{_key(model, solver.method)}.so").is_file()
+        source = cache_dir("casadi") / f"{_key(model, solver.method)}.c"
+        cached = any(library_path(source, level).is_file() for level in ("quick", "optimised"))
     except Exception:  # a message only: a failure here must not stop the solve
         cached = False
     if cached:
         return ""
-    return (f"generating and compiling the exact-Hessian code, first solve of this model and "
-            f"method, {estimate} (cached afterwards)")
+    return ("generating and compiling the exact-Hessian code, first solve of this model and "
+            "method, ~5-15 s (cached; an optimised build follows in the background)")
 
 
 def _versions() -> dict[str, str]:

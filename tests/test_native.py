@@ -1,0 +1,85 @@
+"""Quick and optimised compilation of the exact backend's code (nohands.native): the modes,
+the background optimised build, the same bits from both, a failing build not retried."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from nohands.config import ModelSpec
+from nohands.errors import ComputationError, InputError
+from nohands.files import locked
+from nohands.model import build_model
+from nohands.native import compile_mode, library_path, main
+from nohands.ocp.exact import _key, interval_functions
+
+
+def test_compile_mode(monkeypatch):
+    monkeypatch.delenv("NOHANDS_COMPILE", raising=False)
+    assert compile_mode() == "auto"
+    monkeypatch.setenv("NOHANDS_COMPILE", "optimised")
+    assert compile_mode() == "optimised"
+    monkeypatch.setenv("NOHANDS_COMPILE", "-O3")
+    with pytest.raises(InputError, match="NOHANDS_COMPILE='-O3' is not one of auto"):
+        compile_mode()
+
+
+def test_lock_without_waiting(tmp_path):
+    entry = tmp_path / "entry.so"
+    with locked(entry) as first:
+        assert first
+        with locked(entry, wait=False) as second:
+            assert second is False
+    with locked(entry, wait=False) as third:
+        assert third is True
+
+
+def _evaluate(functions, seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    for f in (functions.residual, functions.jacobian, functions.hessian):
+        args = [rng.normal(size=f.nnz_in(i)) * 0.3 for i in range(f.n_in())]
+        out.append(np.array(f(*args)))
+    return out
+
+
+def test_auto_compiles_quick_then_optimised_in_background(data_path, tmp_path, monkeypatch):
+    """The first solve gets the quick library while a detached process compiles the
+    optimised one; the next gets that, and both give the same bits."""
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("NOHANDS_COMPILE", "auto")
+    model = build_model(ModelSpec(rider=None))
+    quick = interval_functions(model)
+    assert quick.level == "quick" and quick.compiled
+    source = tmp_path / "casadi" / f"{_key(model, 'backward-euler')}.c"
+    optimised = library_path(source, "optimised")
+    deadline = time.monotonic() + 600
+    while not optimised.with_name(optimised.name + ".sha256").exists():
+        assert time.monotonic() < deadline, "the background optimised build did not finish"
+        time.sleep(0.5)
+    again = interval_functions(model)
+    assert again.level == "optimised" and not again.compiled
+    for a, b in zip(_evaluate(quick), _evaluate(again), strict=True):
+        np.testing.assert_array_equal(a, b)
+    monkeypatch.setenv("NOHANDS_COMPILE", "quick")  # quick only: the quick library
+    assert interval_functions(model).level == "quick"
+
+
+def test_failing_optimised_build_is_noted_and_not_retried(data_path, tmp_path, monkeypatch):
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("NOHANDS_COMPILE", "quick")
+    model = build_model(ModelSpec(rider=None))
+    interval_functions(model)
+    source = tmp_path / "casadi" / f"{_key(model, 'backward-euler')}.c"
+    monkeypatch.setenv("CC", "false")
+    assert main([str(source)]) == 1
+    failed = library_path(source, "optimised").with_name(
+        library_path(source, "optimised").name + ".failed")
+    assert "compiling the exact-Hessian code failed" in failed.read_text()
+    monkeypatch.setenv("NOHANDS_COMPILE", "auto")  # auto starts no background build now
+    assert interval_functions(model).level == "quick"
+    assert not library_path(source, "optimised").exists()
+    monkeypatch.setenv("NOHANDS_COMPILE", "optimised")  # optimised fails in the foreground
+    with pytest.raises(ComputationError, match="compiling the exact-Hessian code failed"):
+        interval_functions(model)
