@@ -111,7 +111,11 @@ def main() -> None:
     args = parser.parse_args()
     unknown = set(args.problems.split(",")) - set(PROBLEMS)
     if unknown:
-        parser.error(f"unknown problems {sorted(unknown)}; choose from {sorted(PROBLEMS)}")
+        parser.exit(2, f"first_run: error: unknown problems {sorted(unknown)}; choose from "
+                       f"{sorted(PROBLEMS)}\n")
+    out = Path(args.out)
+    if not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
+        parser.exit(2, f"first_run: error: cannot write {out}: no writable folder {out.parent}\n")
     os.environ["NOHANDS_DATA_DIR"] = str(data_dir())
     started = time.perf_counter()
     rows = [measure(name) for name in args.problems.split(",")]
@@ -128,7 +132,7 @@ def main() -> None:
         "background; warm = the next process, after that build.", "",
         *table(rows), "",
     ]
-    Path(args.out).write_text("\n".join(lines))
+    out.write_text("\n".join(lines))
 
 
 if __name__ == "__main__":

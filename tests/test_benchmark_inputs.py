@@ -1,4 +1,4 @@
-"""The benchmark scripts that read result stores: bad input is one line and exit 2."""
+"""The benchmark scripts: bad input is one line and exit 2, before any long run."""
 from __future__ import annotations
 
 import subprocess
@@ -40,6 +40,12 @@ def _missing_run(tmp_path: Path) -> Path:
     ("rms_lag.py", ("{corrupt}",), "is not an SQLite database"),
     ("rms_lag.py", ("{missing_run}",), "does not hold a readable solution"),
     ("rms_lag.py", ("{empty}", "--out", "{tmp}/no/such/folder/out.md"), "cannot write"),
+    ("first_run.py", ("--problems", "nope"), "unknown problems ['nope']"),
+    ("first_run.py", ("--out", "{tmp}/no/such/folder/out.md"), "cannot write"),
+    ("sweep_scaling.py", ("--cases", "1"), "needs --cases >= 2"),
+    ("sweep_scaling.py", ("--out", "{tmp}/no/such/folder/out.md"), "cannot write"),
+    ("sweep_scaling.py", ("--store", "{tmp}/none"), "no result store at"),
+    ("sweep_scaling.py", ("--store", "{corrupt}"), "is not an SQLite database"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from nohands.analysis.simulate import Simulator
+from nohands.analysis.simulate import Simulator, constant_values, numpy_equations
 from nohands.analysis.stability import Linearization
 from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
 from nohands.errors import InputError
@@ -109,17 +109,28 @@ def test_held_inputs_simulation_and_its_budget(models, data_path):
     assert 1 <= len(partial.times) < 26 and len(partial.states) == len(partial.times)
 
 
-def test_simulator_source_cache(models, data_path, tmp_path, monkeypatch):
+def test_simulator_agrees_with_the_cached_numpy_equations(models, data_path, tmp_path,
+                                                           monkeypatch):
+    """The simulator's CasADi equations (constraint derivatives formed in CasADi) and the
+    generated NumPy source (formed by SymPy, used by the steady turns) give the same
+    accelerations; an unreadable source cache entry is generated again."""
     model = models("single-pin")
     values = model.values(load_parameters("Browser", "Jason"))
-    start = _upright(model, load_parameters("Browser", "Jason"), 5.0)
-    start["roll"] = 0.01
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
-    first = Simulator(model, values).simulate(start, 0.5, 11)
-    (entry,) = (tmp_path / "simulator").glob("*.py")
-    entry.write_text("def dyn(:\n")  # unreadable: generated again
-    again = Simulator(model, values).simulate(start, 0.5, 11)
-    np.testing.assert_allclose(again.states, first.states, rtol=1e-12)
+    simulator, p = Simulator(model, values), constant_values(model, values)
+    rng = np.random.default_rng(3)
+    n, r = len(model.coordinates), np.zeros(len(model.inputs) + len(model.known))
+    q, u = 0.2 * rng.normal(size=n), rng.normal(size=n)
+    u = simulator.consistent_speeds(q, u, r)
+    ud = simulator.accelerations(q, u, r)
+    for attempt in range(2):
+        equations = numpy_equations(model)
+        for name in ("vel", "dyn", "acc"):
+            residual = np.array(equations[name](q, u, ud, r, p), dtype=float)
+            assert np.max(np.abs(residual)) < 1e-9, name
+        (entry,) = (tmp_path / "simulator").glob("*.py")
+        if attempt == 0:
+            entry.write_text("def dyn(:\n")  # unreadable: generated again
     assert "def dyn(" in entry.read_text() and "def acc(" in entry.read_text()
 
 

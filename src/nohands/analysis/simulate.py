@@ -3,8 +3,9 @@
 The state integrated is every coordinate and speed. At each instant the dependent speeds are
 set from the velocity constraints and all speed derivatives come from one linear solve of
 Kane's equations stacked with the time derivative of the velocity constraints (both are
-linear in the speed derivatives; their coefficients are found by evaluating the lambdified
-equations at unit accelerations, in one vectorised call).
+linear in the speed derivatives), evaluated as CasADi functions. ``numpy_equations`` gives the
+same equations as generated NumPy source (cached on disk), which takes complex numbers too
+(the steady turns' complex-step derivatives).
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from nohands.data import cache_dir
 from nohands.errors import ComputationError
 from nohands.files import atomic_write, content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
+from nohands.sympy_casadi import to_casadi
 
 __all__ = ["Simulation", "Simulator", "constant_values", "numpy_equations"]
 
@@ -46,19 +48,15 @@ class Simulation:
 
 
 class Simulator:
-    """Integrates a model's equations for given constant values and input signals.
-
-    The lambdified equations take the constants as an argument, so their generated source
-    depends on the model only; it is cached on disk and later simulators start in
-    milliseconds instead of seconds."""
+    """Integrates a model's equations for given constant values and input signals (the
+    equations as CasADi functions of the constants too, built in well under a second)."""
 
     def __init__(self, model, values: dict) -> None:
         self.model = model
         self._n = len(model.coordinates)
         self._constants = constant_values(model, values)
         self._extra_names = [*model.inputs, *model.known]
-        self._velocity, self._accelerations = _casadi_equations(
-            _code(model), self._n, len(self._extra_names), len(self._constants))
+        self._velocity, self._accelerations = _casadi_equations(model)
         speeds = list(model.speeds)
         self._dep = [speeds.index(s) for s in model.dependent_speeds]
         self._ind = [i for i in range(self._n) if i not in self._dep]
@@ -206,24 +204,35 @@ def _generated(model) -> str:
     return "\n\n".join(parts)
 
 
-def _casadi_equations(code: str, n: int, extra: int, constants: int):
-    """CasADi (SX) functions of the generated equations, which are linear in the speeds
-    (velocity constraints) and in their derivatives (Kane's equations and the constraints'
-    time derivative): ``velocity(q, u, r, p)`` gives the constraints' coefficients of ``u``,
-    ``accelerations(q, u, r, p)`` the coefficients of ``u'`` and the rest, stacked. Running
-    the generated source on CasADi symbols takes a fraction of a second; an evaluation is
-    then far cheaper than NumPy's (docs/tasks.md, "Verification")."""
+def _casadi_equations(model):
+    """CasADi (SX) functions of the model's equations, translated from SymPy
+    (``nohands.sympy_casadi``): the velocity constraints (the nonholonomic ones and the
+    holonomic ones' time derivative) are linear in the speeds, Kane's equations and the
+    constraints' time derivative in the speeds' derivatives; ``velocity(q, u, r, p)`` gives
+    the constraints' coefficients of ``u``, ``accelerations(q, u, r, p)`` the coefficients of
+    ``u'`` and the rest, stacked. The time derivatives are formed in CasADi
+    (``d/dt c(q, u) = c_q u + c_u u'``, as ``q' = u``). Building them takes well under a
+    second; an evaluation is far cheaper than NumPy's (docs/tasks.md, "Verification")."""
     import casadi as ca
 
-    namespace = {name: getattr(ca, name) for name in ("sin", "cos", "tan", "sqrt", "exp",
-                                                       "log", "arctan2", "fabs")}
-    exec(code, namespace)
+    t = dynamicsymbols._t
+    n = len(model.coordinates)
     q, u, ud = (ca.SX.sym(name, n) for name in ("q", "u", "ud"))
-    r, p = ca.SX.sym("r", extra), ca.SX.sym("p", constants)
-    args = [ca.vertsplit(v) for v in (q, u, ud, r, p)]
-    vel, dyn = (ca.vertcat(*(ca.SX(e) for e in namespace[name](*args)))
-                for name in ("vel", "dyn"))
-    dyn = ca.vertcat(dyn, *(ca.SX(e) for e in namespace["acc"](*args)))
+    extra, constants = [*model.inputs.values(), *model.known.values()], _constants(model)
+    r, p = ca.SX.sym("r", len(extra)), ca.SX.sym("p", len(constants))
+    leaves = {s: r[i] for i, s in enumerate(extra)}
+    leaves.update({s: p[i] for i, s in enumerate(constants)})
+    for i, (qi, ui) in enumerate(zip(model.coordinates.values(), model.speeds.values(),
+                                     strict=True)):
+        leaves.update({qi: q[i], ui: u[i], qi.diff(t): u[i], ui.diff(t): ud[i]})
+
+    def translated(matrix):
+        return ca.vertcat(*to_casadi(list(matrix), leaves))
+
+    vel = ca.cse(ca.vertcat(translated(model.nonholonomic),
+                            ca.mtimes(ca.jacobian(translated(model.holonomic), q), u)))
+    dyn = ca.cse(ca.vertcat(translated(model.dynamical),
+                            ca.mtimes(ca.jacobian(vel, q), u) + ca.mtimes(ca.jacobian(vel, u), ud)))
     velocity = ca.Function("velocity", [q, u, r, p], [ca.densify(ca.jacobian(vel, u))])
     accelerations = ca.Function("accelerations", [q, u, r, p], [
         ca.densify(ca.jacobian(dyn, ud)), ca.substitute(dyn, ud, ca.SX.zeros(n))])

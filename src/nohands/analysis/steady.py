@@ -73,7 +73,7 @@ class TurnEquations:
         self._dependent = np.zeros(self.n)
         self._dependent[c.pitch] = pitch_guess
         # Kane's equations, the velocity constraints and their time derivative as functions
-        # of (q, u, u', r, p), generated for the simulator (cached; complex steps pass)
+        # of (q, u, u', r, p), generated as NumPy source (cached; complex steps pass)
         equations, constants = numpy_equations(model), constant_values(model, values)
         self._dyn, self._vel, self._acc = (_columns(equations[name], constants)
                                            for name in ("dyn", "vel", "acc"))

@@ -21,15 +21,15 @@ from pathlib import Path
 
 import cyipopt
 import numpy as np
-import sympy as sm
 from sympy.physics.mechanics import dynamicsymbols
 
+from nohands import sympy_casadi
 from nohands.data import cache_dir
-from nohands.errors import ComputationError
 from nohands.files import content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
 from nohands.native import library_for
 from nohands.ocp.buffers import MappedBuffer
+from nohands.sympy_casadi import to_casadi
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
@@ -54,68 +54,6 @@ class IntervalFunctions:
     level: str  # the compiled code's: "quick" or "optimised" (nohands.native)
 
 
-_UNARY = {"sin": "sin", "cos": "cos", "tan": "tan", "exp": "exp", "log": "log", "Abs": "fabs",
-          "sign": "sign", "asin": "asin", "acos": "acos", "atan": "atan"}
-
-
-def _to_casadi(expressions, leaves: dict):
-    """CasADi SX of the SymPy ``expressions``, each distinct subexpression translated once
-    (``leaves`` maps symbols and functions of time to SX); an operation CasADi lacks is a
-    ComputationError."""
-    import casadi as ca
-
-    done = dict(leaves)
-    for root in expressions:
-        stack = [root]
-        while stack:
-            e = stack[-1]
-            if e in done:
-                stack.pop()
-                continue
-            pending = [a for a in e.args if a not in done] if not e.is_Number else []
-            if pending:
-                stack.extend(pending)
-                continue
-            stack.pop()
-            args = [done[a] for a in e.args]
-            if e.is_Number:
-                done[e] = float(e)
-            elif e.is_Add:
-                done[e] = sum(args[1:], args[0])
-            elif e.is_Mul:
-                product = args[0]
-                for a in args[1:]:
-                    product = product * a
-                done[e] = product
-            elif e.is_Pow:
-                done[e] = _power(args[0], e.exp, args[1])
-            elif type(e).__name__ in _UNARY:
-                done[e] = getattr(ca, _UNARY[type(e).__name__])(args[0])
-            elif type(e).__name__ == "atan2":
-                done[e] = ca.atan2(*args)
-            else:
-                raise ComputationError(f"the exact backend cannot translate {type(e).__name__} "
-                                       "in the equations of motion")
-    return [done[e] for e in expressions]
-
-
-def _power(base, exponent, translated):
-    """``base ** exponent`` in the cheapest CasADi form for the common SymPy exponents."""
-    import casadi as ca
-
-    if exponent == 2:
-        return base * base
-    if exponent == -1:
-        return 1 / base
-    if exponent == sm.S.Half:
-        return ca.sqrt(base)
-    if exponent == -sm.S.Half:
-        return 1 / ca.sqrt(base)
-    if exponent.is_Integer:
-        return ca.constpow(base, int(exponent))
-    return base ** translated
-
-
 def _casadi_functions(model, method: str):
     """Symbolic CasADi (SX) functions of one interval built from the model's SymPy EoM
     (translated node by node, then CasADi's common-subexpression elimination)."""
@@ -138,7 +76,7 @@ def _casadi_functions(model, method: str):
     leaves.update({s: inputs[i] for i, s in enumerate(model.inputs.values())})
     leaves.update({s: known[i] for i, s in enumerate(model.known.values())})
     leaves.update({s: p[i] for i, s in enumerate(constants)})
-    residual = ca.cse(ca.vertcat(*_to_casadi(list(model.eom), leaves)))
+    residual = ca.cse(ca.vertcat(*to_casadi(list(model.eom), leaves)))
     v, kk = ca.vertcat(cur, prev, r_cur, r_prev), ca.vertcat(k_cur, k_prev)
     lam = ca.SX.sym("lam", residual.shape[0])
     jac = ca.jacobian(residual, v)
@@ -155,7 +93,7 @@ def _casadi_functions(model, method: str):
 def _key(model, method: str) -> str:
     payload = {"model": model_cache_key(model.spec), "method": method,
                "format": CODE_FORMAT,
-               "source": [inspect.getsource(f) for f in (_casadi_functions, _to_casadi, _power)],
+               "source": [inspect.getsource(_casadi_functions), inspect.getsource(sympy_casadi)],
                "versions": {name: version(name) for name in ("casadi", "sympy")}}
     return content_key(payload)
 
