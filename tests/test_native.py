@@ -52,8 +52,7 @@ def test_auto_compiles_quick_then_optimised_in_background(data_path, tmp_path, m
     model = build_model(ModelSpec(rider=None))
     quick = interval_functions(model)
     assert quick.level == "quick" and quick.compiled
-    source = tmp_path / "casadi" / f"{_key(model, 'backward-euler')}.c"
-    optimised = library_path(source, "optimised")
+    optimised = library_path(tmp_path / "casadi" / _key(model, "backward-euler"), "optimised")
     deadline = time.monotonic() + 600
     while not optimised.with_name(optimised.name + ".sha256").exists():
         assert time.monotonic() < deadline, "the background optimised build did not finish"
@@ -71,15 +70,17 @@ def test_failing_optimised_build_is_noted_and_not_retried(data_path, tmp_path, m
     monkeypatch.setenv("NOHANDS_COMPILE", "quick")
     model = build_model(ModelSpec(rider=None))
     interval_functions(model)
-    source = tmp_path / "casadi" / f"{_key(model, 'backward-euler')}.c"
+    stem = tmp_path / "casadi" / _key(model, "backward-euler")
+    sources = sorted(stem.parent.glob(f"{stem.name}.*.c"))
+    assert len(sources) == 3
     monkeypatch.setenv("CC", "false")
-    assert main([str(source)]) == 1
-    failed = library_path(source, "optimised").with_name(
-        library_path(source, "optimised").name + ".failed")
+    assert main([str(stem), *map(str, sources)]) == 1
+    optimised = library_path(stem, "optimised")
+    failed = optimised.with_name(optimised.name + ".failed")
     assert "compiling the exact-Hessian code failed" in failed.read_text()
     monkeypatch.setenv("NOHANDS_COMPILE", "auto")  # auto starts no background build now
     assert interval_functions(model).level == "quick"
-    assert not library_path(source, "optimised").exists()
+    assert not optimised.exists()
     monkeypatch.setenv("NOHANDS_COMPILE", "optimised")  # optimised fails in the foreground
     with pytest.raises(ComputationError, match="compiling the exact-Hessian code failed"):
         interval_functions(model)

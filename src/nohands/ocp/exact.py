@@ -34,7 +34,7 @@ from nohands.sympy_casadi import to_casadi
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
 INFINITY = 1e20  # IPOPT's "no bound"
-CODE_FORMAT = 2
+CODE_FORMAT = 3
 
 
 @dataclass(frozen=True)
@@ -98,6 +98,9 @@ def _key(model, method: str) -> str:
     return content_key(payload)
 
 
+FUNCTIONS = ("nh_residual", "nh_jacobian", "nh_hessian")
+
+
 def interval_functions(model, method: str = "backward-euler") -> IntervalFunctions:
     """The compiled interval functions of ``model``: C and sparsity generated on a cache
     miss, the library compiled quick or optimised by ``nohands.native.library_for``; a
@@ -105,22 +108,22 @@ def interval_functions(model, method: str = "backward-euler") -> IntervalFunctio
     import casadi as ca
 
     folder = cache_dir("casadi")
-    key = _key(model, method)
-    source, patterns = folder / f"{key}.c", folder / f"{key}.npz"
+    stem = folder / _key(model, method)
+    sources = [stem.with_name(f"{stem.name}.{name}.c") for name in FUNCTIONS]
+    patterns = stem.with_name(f"{stem.name}.npz")
     start, generated = time.perf_counter(), False
-    with locked(source):
-        if not is_sealed(source, patterns):
-            _generate(model, method, source, patterns)
+    with locked(patterns):
+        if not is_sealed(*sources, patterns):
+            _generate(model, method, sources, patterns)
             generated = True
-    library, level, compiled = library_for(source)
+    library, level, compiled = library_for(stem, sources)
     try:
         with np.load(patterns) as data:
             sparsity = [data[name] for name in ("jr", "jc", "hr", "hc")]
             constants = tuple(str(c) for c in data["constants"])
-        loaded = [ca.external(name, str(library))
-                  for name in ("nh_residual", "nh_jacobian", "nh_hessian")]
+        loaded = [ca.external(name, str(library)) for name in FUNCTIONS]
     except Exception:  # unreadable entry: rebuild once
-        for path in (source, patterns, library):
+        for path in (*sources, patterns, library):
             path.unlink(missing_ok=True)
         if generated or compiled:
             raise
@@ -129,21 +132,22 @@ def interval_functions(model, method: str = "backward-euler") -> IntervalFunctio
                              generated or compiled, level)
 
 
-def _generate(model, method: str, source: Path, patterns: Path) -> None:
-    """Generate the C of the interval functions and their sparsity; store and seal both."""
+def _generate(model, method: str, sources: list[Path], patterns: Path) -> None:
+    """Generate the C of the interval functions (a file each) and their sparsity; store and
+    seal them."""
     import casadi as ca
 
     functions, (jr, jc, hr, hc), constants = _casadi_functions(model, method)
-    with tempfile.TemporaryDirectory(dir=source.parent) as work:
-        generator = ca.CodeGenerator("nh_interval.c", {"with_header": False})
-        for function in functions:
+    with tempfile.TemporaryDirectory(dir=patterns.parent) as work:
+        for function, source in zip(functions, sources, strict=True):
+            generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
             generator.add(function)
-        generator.generate(work + os.sep)
+            generator.generate(work + os.sep)
+            os.replace(Path(work) / f"{function.name()}.c", source)
         np.savez(Path(work) / "patterns.npz", jr=jr, jc=jc, hr=hr, hc=hc,
                  constants=np.array(constants))
         os.replace(Path(work) / "patterns.npz", patterns)
-        os.replace(Path(work) / "nh_interval.c", source)
-    seal(source, patterns)
+    seal(*sources, patterns)
 
 
 class ExactNLP(cyipopt.Problem):

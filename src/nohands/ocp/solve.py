@@ -399,8 +399,8 @@ def _compile_note(model, solver) -> str:
         from nohands.native import library_path
         from nohands.ocp.exact import _key
 
-        source = cache_dir("casadi") / f"{_key(model, solver.method)}.c"
-        cached = any(library_path(source, level).is_file() for level in ("quick", "optimised"))
+        stem = cache_dir("casadi") / _key(model, solver.method)
+        cached = any(library_path(stem, level).is_file() for level in ("quick", "optimised"))
     except Exception:  # a message only: a failure here must not stop the solve
         cached = False
     if cached:
