@@ -1,10 +1,12 @@
 """Solve paths side by side: every backend on a fixed problem set, cold and warm.
 
 Run: ``.venv/bin/python benchmarks/solve_paths.py [--backends exact,opty] [--problems a,b]``
-(writes benchmarks/RESULTS.md). Each problem and backend runs ``nohands solve`` twice in a
+(writes benchmarks/solve_paths.md). Each problem and backend runs ``nohands solve`` twice in a
 fresh process: first with an empty cache (equations of motion, code generation and
 compilation, solve), then again with that cache (the warm run). Profile ``thesis-2025``,
-fixed tracking weights (no calibration), one start from the path guess.
+fixed tracking weights (no calibration), one start from the path guess. The exact backend's
+code is compiled optimised in the cold run (``NOHANDS_COMPILE=optimised``), so that the warm
+run is the optimised one; benchmarks/first_run.py measures the quick first run.
 """
 from __future__ import annotations
 
@@ -38,7 +40,7 @@ NOHANDS = Path(sys.executable).with_name("nohands")
 
 def run(arguments: list[str], backend: str, cache: str, out: Path) -> dict:
     """One ``nohands solve`` in a fresh process; its record with the process wall time."""
-    env = dict(os.environ, NOHANDS_CACHE_DIR=cache)
+    env = dict(os.environ, NOHANDS_CACHE_DIR=cache, NOHANDS_COMPILE="optimised")
     start = time.perf_counter()
     done = subprocess.run([str(NOHANDS), "solve", *arguments, "--profile", "thesis-2025",
                            "--backend", backend, "--out", str(out), "--quiet"],
@@ -126,7 +128,7 @@ def main() -> None:
         "(parameters, cached model, problem set-up, guess), without Python's start-up.", "",
         *table(rows), "", "Ratios:", "", *ratios(rows), "",
     ]
-    Path(__file__).with_name("RESULTS.md").write_text("\n".join(lines))
+    Path(__file__).with_name("solve_paths.md").write_text("\n".join(lines))
 
 
 if __name__ == "__main__":
