@@ -388,7 +388,7 @@ def _nested_optimum(spec: RunSpec, reporter: Reporter, fallback: bool = True
 def _compile_note(model, solver) -> str:
     """What building the collocation problem will do and about how long it takes, or ""
     when its compiled code is in the cache (benchmarks/first_run.md, on 2 cores: the exact
-    backend's quick compilation 5-9 s for 18-24 states; opty's 48-113 s)."""
+    backend's quick compilation 3.5-7.5 s for 18-24 states; opty's 48-113 s)."""
     if solver.backend == "opty":
         states = len(model.state_names)
         estimate = ("~1-2 min" if states <= 22 else "~2-4 min")  # the upper ends: a busy machine
