@@ -84,3 +84,19 @@ def test_failing_optimised_build_is_noted_and_not_retried(data_path, tmp_path, m
     monkeypatch.setenv("NOHANDS_COMPILE", "optimised")  # optimised fails in the foreground
     with pytest.raises(ComputationError, match="compiling the exact-Hessian code failed"):
         interval_functions(model)
+
+
+def test_auto_leaves_large_code_quick(data_path, tmp_path, monkeypatch):
+    """Above the size limit no background build starts (its -O1 compile would take tens of
+    minutes and gigabytes)."""
+    import nohands.native as native
+
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("NOHANDS_COMPILE", "auto")
+    started = []
+    monkeypatch.setattr(native, "_optimise_in_background", lambda *a: started.append(a))
+    model = build_model(ModelSpec(rider=None))
+    monkeypatch.setattr(native, "OPTIMISE_LIMIT_BYTES", 1000)
+    assert interval_functions(model).level == "quick" and started == []
+    monkeypatch.setattr(native, "OPTIMISE_LIMIT_BYTES", 10**9)
+    assert interval_functions(model).level == "quick" and len(started) == 1

@@ -9,7 +9,10 @@ never results. ``NOHANDS_COMPILE`` chooses (docs/tasks.md, "Backends"):
 
 - ``auto`` (default): the optimised library when it is in the cache, else the quick one,
   compiled now, while a detached background process compiles the optimised one for the
-  next solve (``python -m nohands.native STEM SOURCE...``);
+  next solve (``python -m nohands.native STEM SOURCE...``), unless the C exceeds
+  ``OPTIMISE_LIMIT_BYTES`` (GCC's ``-O1`` time and memory grow faster than the code: the
+  Triple-Combi's 3.7 MB took 4.5 min and 1.4 GB, the pedalling legs' 17 MB would take far
+  more), where the quick library stays;
 - ``quick``: the quick library only, no background compilation (the test suite);
 - ``optimised``: the optimised library, compiled now if missing (benchmarks).
 """
@@ -27,10 +30,12 @@ from pathlib import Path
 from nohands.errors import ComputationError, InputError
 from nohands.files import atomic_write, is_sealed, locked, seal
 
-__all__ = ["LEVELS", "MODES", "compile_mode", "library_for"]
+__all__ = ["LEVELS", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mode", "library_for",
+           "library_path"]
 
 MODES = ("auto", "quick", "optimised")
 LEVELS = {"quick": ("-O0",), "optimised": ("-O1",)}
+OPTIMISE_LIMIT_BYTES = 6_000_000  # the sources' total size above which auto stays quick
 
 
 def compile_mode() -> str:
@@ -70,7 +75,8 @@ def library_for(stem: Path, sources: Sequence[Path]) -> tuple[Path, str, bool]:
         compiled = not is_sealed(quick)
         if compiled:
             _compile(sources, quick, "quick")
-    if mode == "auto" and not _failed_path(optimised).exists():
+    if (mode == "auto" and not _failed_path(optimised).exists()
+            and sum(source.stat().st_size for source in sources) <= OPTIMISE_LIMIT_BYTES):
         _optimise_in_background(stem, sources)
     return quick, "quick", compiled
 
@@ -83,13 +89,14 @@ def _compile(sources: Sequence[Path], library: Path, level: str) -> None:
         raise ComputationError("the exact backend needs a C compiler (cc or gcc) on PATH")
     with tempfile.TemporaryDirectory(dir=library.parent) as work:
         objects = [Path(work) / f"{i}.o" for i in range(len(sources))]
-        running = [subprocess.Popen([compiler, *LEVELS[level], "-fPIC", "-c", str(source),
-                                     "-o", str(target)], stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.PIPE, text=True)
-                   for source, target in zip(sources, objects, strict=True)]
-        results = [(process.wait(), process.stderr.read()) for process in running]
-        for process in running:
-            process.stderr.close()
+        running = []
+        for source, target in zip(sources, objects, strict=True):
+            with open(target.with_suffix(".err"), "w") as messages:  # no pipe to fill
+                running.append(subprocess.Popen(
+                    [compiler, *LEVELS[level], "-fPIC", "-c", str(source), "-o", str(target)],
+                    stdout=subprocess.DEVNULL, stderr=messages))
+        results = [(process.wait(), target.with_suffix(".err").read_text(errors="replace"))
+                   for process, target in zip(running, objects, strict=True)]
         target = Path(work) / library.name
         if all(code == 0 for code, _ in results):
             linked = subprocess.run([compiler, "-shared", *map(str, objects), "-o",

@@ -35,6 +35,7 @@ __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
 INFINITY = 1e20  # IPOPT's "no bound"
 CODE_FORMAT = 3
+FUNCTIONS = ("nh_residual", "nh_jacobian", "nh_hessian")  # a C file each
 
 
 @dataclass(frozen=True)
@@ -96,9 +97,6 @@ def _key(model, method: str) -> str:
                "source": [inspect.getsource(_casadi_functions), inspect.getsource(sympy_casadi)],
                "versions": {name: version(name) for name in ("casadi", "sympy")}}
     return content_key(payload)
-
-
-FUNCTIONS = ("nh_residual", "nh_jacobian", "nh_hessian")
 
 
 def interval_functions(model, method: str = "backward-euler") -> IntervalFunctions:
