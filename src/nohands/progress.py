@@ -18,7 +18,7 @@ import sys
 import time
 from contextlib import contextmanager
 
-__all__ = ["EOM_FIRST_BUILD", "LOGGER", "Reporter", "cli_logging", "get_logger",
+__all__ = ["LOGGER", "Reporter", "cli_logging", "eom_first_build", "get_logger",
            "model_cached"]
 
 LOGGER = logging.getLogger("nohands")
@@ -79,7 +79,14 @@ def _duration(seconds: float) -> str:
     return f"{minutes} min {rest:02d} s" if minutes < 60 else f"{minutes / 60:.1f} h"
 
 
-EOM_FIRST_BUILD = "equations of motion: first build of this model, ~10-30 s (cached afterwards)"
+def eom_first_build(spec) -> str:
+    """The progress line before a model's equations are first built, with an estimate
+    (benchmarks/model_build.md on 2 idle cores: 8-26 s for the thesis models, 35 s with a
+    spherical torso, 107 s with pedalling legs; the upper ends: a busy machine)."""
+    rider = spec.rider
+    estimate = ("~2-4 min" if rider is not None and rider.legs == "pedalling" else
+                "~30-70 s" if rider is not None and rider.torso == "spherical" else "~10-50 s")
+    return f"equations of motion: first build of this model, {estimate} (cached afterwards)"
 
 
 def model_cached(spec) -> bool:

@@ -275,7 +275,7 @@ def stability(model: str = "rigid", bicycle: str = "Browser", rider: str | None 
     from nohands.config import ModelSpec, parse_model
     from nohands.model.build import build_model
     from nohands.parameters import load_parameters
-    from nohands.progress import EOM_FIRST_BUILD, get_logger, model_cached
+    from nohands.progress import eom_first_build, get_logger, model_cached
 
     if rider is None and model != "rigid":
         raise InputError(f"model {model!r} needs a rider; use --model rigid with --rider none")
@@ -284,7 +284,7 @@ def stability(model: str = "rigid", bicycle: str = "Browser", rider: str | None 
                                  overrides=set).with_steer_spring(steer_stiffness,
                                                                   steer_damping)
     if not model_cached(spec):  # progress (the nohands logger; quiet unless configured)
-        get_logger("stability").info(EOM_FIRST_BUILD)
+        get_logger("stability").info(eom_first_build(spec))
     built = build_model(spec)
     linearization = Linearization(built, built.values(parameters),
                                   parameters.benchmark["lam"])

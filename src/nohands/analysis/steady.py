@@ -267,13 +267,13 @@ def _built_equations(model: str, bicycle: str, rider: str | None, profile: str,
     from nohands.config import ModelSpec, parse_model
     from nohands.model.build import build_model
     from nohands.parameters import load_parameters
-    from nohands.progress import EOM_FIRST_BUILD, get_logger, model_cached
+    from nohands.progress import eom_first_build, get_logger, model_cached
 
     spec = ModelSpec(rider=None if rider is None else parse_model(model), steer_torque=True)
     parameters = load_parameters(bicycle, rider, profile, spec.rider,
                                  overrides=dict(overrides) or None)
     if not model_cached(spec):
-        get_logger("steady").info(EOM_FIRST_BUILD)
+        get_logger("steady").info(eom_first_build(spec))
     built = build_model(spec)
     bench = parameters.benchmark
     equations = TurnEquations(built, built.values(parameters), bench["lam"])

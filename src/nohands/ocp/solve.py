@@ -41,7 +41,7 @@ from nohands.ocp.starts import (
 )
 from nohands.ocp.tightened import Tightening, relaxed_task, tighten, tightened_bounds
 from nohands.ocp.verify import verify
-from nohands.progress import EOM_FIRST_BUILD, Reporter, model_cached
+from nohands.progress import Reporter, eom_first_build, model_cached
 from nohands.spec import RunSpec, run_spec
 
 __all__ = ["Reporter", "solve"]
@@ -105,7 +105,7 @@ class _Run:
                             f"{spec.task.name}{speed}: {spec.task.duration:.3g} s of riding, "
                             f"{spec.task.nodes} nodes, {solver.backend} backend")
         if not model_cached(spec.model):
-            self.reporter.stage(f"  {EOM_FIRST_BUILD}")
+            self.reporter.stage(f"  {eom_first_build(spec.model)}")
         mark = time.perf_counter()
         self.model = build_model(spec.model)
         self.timings.update(model_build_s=time.perf_counter() - mark,
