@@ -105,6 +105,7 @@ def main() -> None:
     from nohands.data import data_dir
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = lambda message: parser.exit(2, f"first_run: error: {message}\n")  # one line
     parser.add_argument("--problems", default=",".join(PROBLEMS),
                         help="comma-separated problem names")
     parser.add_argument("--out", default=str(Path(__file__).with_name("first_run.md")))

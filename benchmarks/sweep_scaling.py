@@ -30,6 +30,7 @@ from nohands.studies.results import open_store
 
 BIN = Path(sys.executable).parent
 TIMEOUT_S = 3600
+MAX_CASES, MAX_NODES = 200, 2000  # speeds 10 to 109.5 km/h; a solve of minutes at most
 
 
 def study_file(folder: Path, name: str, cases: int, nodes: int) -> Path:
@@ -89,14 +90,16 @@ def extrapolate(times: list[float], overhead: float, workers: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = lambda message: parser.exit(2, f"sweep_scaling: error: {message}\n")  # one line
     parser.add_argument("--cases", type=int, default=12)
     parser.add_argument("--nodes", type=int, default=200)
     parser.add_argument("--store", type=Path, default=None,
                         help="a reproduce table-3.1 store folder, for the extrapolation")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("sweep_scaling.md"))
     args = parser.parse_args()
-    if args.cases < 2 or args.nodes < 20:
-        parser.exit(2, "sweep_scaling: error: needs --cases >= 2 and --nodes >= 20\n")
+    if not (2 <= args.cases <= MAX_CASES and 20 <= args.nodes <= MAX_NODES):
+        parser.exit(2, f"sweep_scaling: error: needs 2 <= --cases <= {MAX_CASES} and "
+                       f"20 <= --nodes <= {MAX_NODES}\n")
     if not args.out.parent.is_dir() or not os.access(args.out.parent, os.W_OK):
         parser.exit(2, f"sweep_scaling: error: cannot write {args.out}: no writable folder "
                        f"{args.out.parent}\n")

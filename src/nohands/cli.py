@@ -973,8 +973,9 @@ def _print_solution(result, folder) -> None:
     if outcome.lifted_from:
         rows.append(("start", outcome.strategy, f"the {outcome.lifted_from} optimum (nested "
                      "model) lifted into this one"))
-    if _tightened_note(result):
-        rows.append(("start", "tightened", _tightened_note(result)))
+    tightened = _tightened_note(result)
+    if tightened:
+        rows.append(("start", "tightened", tightened))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value:>12}  {unit}")
