@@ -26,7 +26,8 @@ from nohands.files import atomic_write, content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
 from nohands.sympy_casadi import to_casadi
 
-__all__ = ["Simulation", "Simulator", "constant_values", "numpy_equations"]
+__all__ = ["CasadiEquations", "Simulation", "Simulator", "casadi_equations",
+           "constant_values", "numpy_equations"]
 
 Signal = Callable[[float], float]
 
@@ -204,15 +205,26 @@ def _generated(model) -> str:
     return "\n\n".join(parts)
 
 
-def _casadi_equations(model):
-    """CasADi (SX) functions of the model's equations, translated from SymPy
-    (``nohands.sympy_casadi``): the velocity constraints (the nonholonomic ones and the
-    holonomic ones' time derivative) are linear in the speeds, Kane's equations and the
-    constraints' time derivative in the speeds' derivatives; ``velocity(q, u, r, p)`` gives
-    the constraints' coefficients of ``u``, ``accelerations(q, u, r, p)`` the coefficients of
-    ``u'`` and the rest, stacked. The time derivatives are formed in CasADi
-    (``d/dt c(q, u) = c_q u + c_u u'``, as ``q' = u``). Building them takes well under a
-    second; an evaluation is far cheaper than NumPy's (docs/tasks.md, "Verification")."""
+@dataclass(frozen=True)
+class CasadiEquations:
+    """A model's equations as CasADi SX in symbols ``q``, ``u``, ``ud`` (coordinates, speeds
+    and their derivatives, ``q' = u``), ``r`` (inputs, then known trajectories) and ``p``
+    (``_constants(model)``): the holonomic constraints ``hol``, the velocity constraints
+    ``vel`` (the nonholonomic ones and ``c_q u`` of the holonomic ones) and Kane's equations
+    ``dyn``, translated from SymPy (``nohands.sympy_casadi``) in well under a second."""
+
+    q: object
+    u: object
+    ud: object
+    r: object
+    p: object
+    hol: object
+    vel: object
+    dyn: object
+
+
+def casadi_equations(model) -> CasadiEquations:
+    """The model's equations in CasADi (``CasadiEquations``)."""
     import casadi as ca
 
     t = dynamicsymbols._t
@@ -229,13 +241,27 @@ def _casadi_equations(model):
     def translated(matrix):
         return ca.vertcat(*to_casadi(list(matrix), leaves))
 
-    vel = ca.cse(ca.vertcat(translated(model.nonholonomic),
-                            ca.mtimes(ca.jacobian(translated(model.holonomic), q), u)))
-    dyn = ca.cse(ca.vertcat(translated(model.dynamical),
-                            ca.mtimes(ca.jacobian(vel, q), u) + ca.mtimes(ca.jacobian(vel, u), ud)))
+    hol = translated(model.holonomic)
+    vel = ca.vertcat(translated(model.nonholonomic), ca.mtimes(ca.jacobian(hol, q), u))
+    return CasadiEquations(q, u, ud, r, p, hol, vel, translated(model.dynamical))
+
+
+def _casadi_equations(model):
+    """The simulator's CasADi functions: ``velocity(q, u, r, p)``, the velocity
+    constraints' coefficients of ``u``; ``accelerations(q, u, r, p)``, the coefficients of
+    ``u'`` and the rest of Kane's equations stacked with the velocity constraints' time
+    derivative (formed in CasADi, ``d/dt c(q, u) = c_q u + c_u u'``); an evaluation is far
+    cheaper than NumPy's (docs/tasks.md, "Verification")."""
+    import casadi as ca
+
+    e = casadi_equations(model)
+    q, u, ud, r, p = e.q, e.u, e.ud, e.r, e.p
+    vel = ca.cse(e.vel)
+    dyn = ca.cse(ca.vertcat(e.dyn, ca.mtimes(ca.jacobian(vel, q), u) +
+                            ca.mtimes(ca.jacobian(vel, u), ud)))
     velocity = ca.Function("velocity", [q, u, r, p], [ca.densify(ca.jacobian(vel, u))])
     accelerations = ca.Function("accelerations", [q, u, r, p], [
-        ca.densify(ca.jacobian(dyn, ud)), ca.substitute(dyn, ud, ca.SX.zeros(n))])
+        ca.densify(ca.jacobian(dyn, ud)), ca.substitute(dyn, ud, ca.SX.zeros(q.numel()))])
     return velocity, accelerations
 
 

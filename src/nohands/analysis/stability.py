@@ -2,8 +2,8 @@
 
 The implicit equations of motion are linearised about the steady upright motion at speed v
 (rear wheel rate -v/rR, every other independent speed zero, dependent coordinates and speeds
-solved from the constraints). Derivatives come from complex-step differentiation of the
-lambdified equations, which is exact to machine precision. The dependent coordinates and
+solved from the constraints). Derivatives are CasADi's (the equations translated from SymPy,
+``nohands.analysis.simulate.casadi_equations``), exact to rounding. The dependent coordinates and
 speeds are eliminated through the linearised constraints, leaving ``dx/dt = A(v) x`` in the
 independent coordinates and speeds; states that decouple (ignorable coordinates such as the
 contact position, yaw and wheel angles, and the conserved forward speed) are removed.
@@ -19,7 +19,8 @@ from itertools import pairwise
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
-from nohands.analysis.configuration import Constraints, complex_jacobian
+from nohands.analysis.configuration import Constraints
+from nohands.analysis.simulate import casadi_equations, constant_values
 from nohands.errors import InputError
 
 __all__ = ["OSCILLATORY", "Linearization", "StabilityResult", "eigenvalues_vs_speed",
@@ -35,7 +36,8 @@ class Linearization:
     def __init__(self, model, values: dict, pitch_guess: float) -> None:
         self.model = model
         self.constraints = Constraints(model, values)
-        self._dyn = self.constraints.lambdify(model.dynamical)
+        self._jacobians = _jacobians(model)
+        self._constants = constant_values(model, values)
         self._n = self.constraints.n
         self._q_dep, self._q_ind = self.constraints.q_dep, self.constraints.q_ind
         self._u_dep, self._u_ind = self.constraints.u_dep, self.constraints.u_ind
@@ -52,11 +54,8 @@ class Linearization:
     def full_matrix(self, speed: float) -> np.ndarray:
         """``A`` in all independent coordinates and speeds (``state_names``)."""
         q, u = self.operating_point(speed)
-        zero = np.zeros(self._n)
-        point = [q, u, zero]
-        dyn_q, dyn_u, dyn_ud = (complex_jacobian(self._dyn, point, i) for i in (0, 1, 2))
-        vel_q, vel_u = (complex_jacobian(self.constraints.vel, point, i) for i in (0, 1))
-        hol_q = complex_jacobian(self.constraints.hol, point, 0)
+        dyn_q, dyn_u, dyn_ud, vel_q, vel_u, hol_q = (
+            m.full() for m in self._jacobians(q, u, np.zeros(self._n), self._constants))
         qi, qd, ui, ud = self._q_ind, self._q_dep, self._u_ind, self._u_dep
         # dq = Tq dq_ind (holonomic); du = Su du_ind + Sq dq (velocity constraints)
         tq = np.zeros((self._n, len(qi)))
@@ -92,6 +91,20 @@ class Linearization:
     def eigenvalues(self, speed: float) -> np.ndarray:
         """Eigenvalues at ``speed`` (m/s)."""
         return np.linalg.eigvals(self.matrix(speed))
+
+
+def _jacobians(model):
+    """CasADi function of (q, u, u', p), inputs and known trajectories zero: the Jacobians
+    of Kane's equations in q, u and u', of the velocity constraints in q and u and of the
+    holonomic constraints in q."""
+    import casadi as ca
+
+    e = casadi_equations(model)
+    parts = [(e.dyn, e.q), (e.dyn, e.u), (e.dyn, e.ud), (e.vel, e.q), (e.vel, e.u),
+             (e.hol, e.q)]
+    zero = ca.SX.zeros(e.r.numel())
+    out = [ca.densify(ca.substitute(ca.jacobian(f, x), e.r, zero)) for f, x in parts]
+    return ca.Function("linearisation", [e.q, e.u, e.ud, e.p], out)
 
 
 def _coupled_states(a: np.ndarray) -> list[int]:
