@@ -48,6 +48,13 @@ def test_bad_compile_mode_is_one_line(capsys, monkeypatch):
                            "optimised")
 
 
+def test_bad_thread_count_is_one_line(capsys, monkeypatch):
+    monkeypatch.setenv("NOHANDS_THREADS", "0")
+    code, out, err = run(capsys, "params")
+    assert code == 2 and out == ""
+    assert err.strip() == "nohands: error: NOHANDS_THREADS='0' is not a thread count (1 to 1024)"
+
+
 def test_missing_data_directory(capsys, monkeypatch, tmp_path):
     monkeypatch.setenv("NOHANDS_DATA_DIR", str(tmp_path / "nowhere"))
     code, _, err = run(capsys, "params")

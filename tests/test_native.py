@@ -1,5 +1,6 @@
 """Quick and optimised compilation of the exact backend's code (nohands.native): the modes,
-the background optimised build, the same bits from both, a failing build not retried."""
+the background optimised build, the same bits from both, a failing build not retried; the
+parallel map driver (the same bits on any thread count)."""
 from __future__ import annotations
 
 import time
@@ -11,7 +12,8 @@ from nohands.config import ModelSpec
 from nohands.errors import ComputationError, InputError
 from nohands.files import locked
 from nohands.model import build_model
-from nohands.native import compile_mode, library_path, main
+from nohands.native import compile_mode, library_path, main, threads
+from nohands.ocp.buffers import NativeMap
 from nohands.ocp.exact import _key, interval_functions
 
 
@@ -23,6 +25,38 @@ def test_compile_mode(monkeypatch):
     monkeypatch.setenv("NOHANDS_COMPILE", "-O3")
     with pytest.raises(InputError, match="NOHANDS_COMPILE='-O3' is not one of auto"):
         compile_mode()
+
+
+def test_threads(monkeypatch):
+    monkeypatch.delenv("NOHANDS_THREADS", raising=False)
+    assert 1 <= threads() <= 8
+    monkeypatch.setenv("NOHANDS_THREADS", " 3 ")
+    assert threads() == 3
+    for bad in ("0", "-1", "two", "1.5", "1e3", "99999"):
+        monkeypatch.setenv("NOHANDS_THREADS", bad)
+        with pytest.raises(InputError, match="is not a thread count"):
+            threads()
+
+
+def test_native_map_gives_casadis_bits_on_any_thread_count(models):
+    """The driver at 37 points, shared inputs and per-point ones, on 1, 2 and 5 threads:
+    each point's output is CasADi's own evaluation of the function there, to the bit."""
+    functions = interval_functions(models("bicycle"))
+    rng = np.random.default_rng(3)
+    for f in (functions.residual, functions.jacobian, functions.hessian):
+        count, shared = 37, (2, 3)
+        inputs = [np.ascontiguousarray(rng.normal(size=(1 if i in shared else count,
+                                                        f.nnz_in(i))) * 0.3)
+                  for i in range(f.n_in())]
+        inputs = [a.ravel() if i in shared else a for i, a in enumerate(inputs)]
+        expected = np.array([np.array(f(*[a if i in shared else a[k]
+                                          for i, a in enumerate(inputs)])).ravel()
+                             for k in range(count)])
+        for n in (1, 2, 5):
+            got = NativeMap(functions.library, f, count, inputs, shared=shared, threads=n)()
+            assert np.array_equal(got[0], expected)
+        with pytest.raises(ComputationError, match="buffers of"):
+            NativeMap(functions.library, f, count + 1, inputs, shared=shared)
 
 
 def test_lock_without_waiting(tmp_path):

@@ -23,7 +23,7 @@ from nohands.config import (
     parse_model,
 )
 from nohands.errors import InputError, NohandsError
-from nohands.native import compile_mode
+from nohands.native import compile_mode, threads
 from nohands.progress import cli_logging, get_logger
 from nohands.units import KINDS, parse_quantity, to_kmh, unit_names
 
@@ -1173,7 +1173,8 @@ def main(argv: list[str] | None = None) -> int:
     previous = _terminate_as_interrupt()
     try:
         args = build_parser().parse_args(argv)
-        compile_mode()  # a bad NOHANDS_COMPILE fails now, not after the equations are built
+        compile_mode()  # a bad NOHANDS_COMPILE or NOHANDS_THREADS fails now, not after
+        threads()  # the equations are built
         with cli_logging(_level(args)):
             return COMMANDS[args.command](args)
     except NohandsError as exc:

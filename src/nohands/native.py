@@ -15,6 +15,11 @@ never results. ``NOHANDS_COMPILE`` chooses (docs/tasks.md, "Backends"):
   more), where the quick library stays;
 - ``quick``: the quick library only, no background compilation (the test suite);
 - ``optimised``: the optimised library, compiled now if missing (benchmarks).
+
+Every library also holds ``nh_map`` (``MAP_DRIVER``, compiled with OpenMP): it evaluates one
+of the generated functions at many points, split over ``NOHANDS_THREADS`` threads
+(``threads()``); each point's output is its own, so the thread count changes times, never
+results.
 """
 from __future__ import annotations
 
@@ -30,12 +35,52 @@ from pathlib import Path
 from nohands.errors import ComputationError, InputError
 from nohands.files import atomic_write, is_sealed, locked, seal
 
-__all__ = ["LEVELS", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mode", "library_for",
-           "library_path"]
+__all__ = ["LEVELS", "MAP_DRIVER", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mode",
+           "library_for", "library_path", "threads"]
 
 MODES = ("auto", "quick", "optimised")
 LEVELS = {"quick": ("-O0",), "optimised": ("-O1",)}
 OPTIMISE_LIMIT_BYTES = 6_000_000  # the sources' total size above which auto stays quick
+MAX_THREADS = 8  # default thread cap: beyond, a call's ~400 points leave little to share
+# A CasADi-generated function (``eval``, its work sizes ``work``) at ``count`` points: input i
+# of point k at ``base[i] + k * stride[i]`` (stride 0: shared), output at ``out + k *
+# out_stride``; a block of points per thread, each thread its own work arrays. Non-zero if
+# an evaluation failed or memory ran out.
+MAP_DRIVER = r"""
+#include <stdlib.h>
+typedef long long int nh_int;
+typedef int (*nh_eval)(const double**, double**, nh_int*, double*, int);
+typedef int (*nh_work)(nh_int*, nh_int*, nh_int*, nh_int*);
+
+int nh_map(nh_eval eval, nh_work work, nh_int count, int threads, int n_in,
+           const double* const* base, const nh_int* stride, double* out,
+           nh_int out_stride) {
+  nh_int sz_arg, sz_res, sz_iw, sz_w;
+  int failed = 0;
+  if (work(&sz_arg, &sz_res, &sz_iw, &sz_w)) return 1;
+  if (sz_arg < n_in) sz_arg = n_in;
+  #pragma omp parallel num_threads(threads) reduction(|:failed)
+  {
+    const double** arg = malloc(sizeof(double*) * (size_t)sz_arg);
+    double** res = malloc(sizeof(double*) * (size_t)(sz_res > 0 ? sz_res : 1));
+    nh_int* iw = malloc(sizeof(nh_int) * (size_t)(sz_iw > 0 ? sz_iw : 1));
+    double* w = malloc(sizeof(double) * (size_t)(sz_w > 0 ? sz_w : 1));
+    int ready = arg && res && iw && w;
+    nh_int k;
+    int i;
+    failed |= !ready;
+    #pragma omp for schedule(static)
+    for (k = 0; k < count; ++k) {
+      if (!ready) continue;
+      for (i = 0; i < n_in; ++i) arg[i] = base[i] + k * stride[i];
+      res[0] = out + k * out_stride;
+      failed |= eval(arg, res, iw, w, 0) != 0;
+    }
+    free(arg); free(res); free(iw); free(w);
+  }
+  return failed;
+}
+"""
 
 
 def compile_mode() -> str:
@@ -44,6 +89,17 @@ def compile_mode() -> str:
     if mode not in MODES:
         raise InputError(f"NOHANDS_COMPILE={mode!r} is not one of {', '.join(MODES)}")
     return mode
+
+
+def threads() -> int:
+    """``NOHANDS_THREADS`` (default: the cores this process may use, at most
+    ``MAX_THREADS``); another value than a positive integer is an InputError."""
+    text = os.environ.get("NOHANDS_THREADS", "").strip()
+    if not text:
+        return max(1, min(len(os.sched_getaffinity(0)), MAX_THREADS))
+    if not text.isdigit() or not 1 <= int(text) <= 1024:
+        raise InputError(f"NOHANDS_THREADS={text!r} is not a thread count (1 to 1024)")
+    return int(text)
 
 
 def library_path(stem: Path, level: str) -> Path:
@@ -82,25 +138,29 @@ def library_for(stem: Path, sources: Sequence[Path]) -> tuple[Path, str, bool]:
 
 
 def _compile(sources: Sequence[Path], library: Path, level: str) -> None:
-    """Compile ``sources`` side by side, link them into ``library`` (atomically) and seal
-    it; a compiler error is a ComputationError with the compiler's last line."""
+    """Compile ``sources`` side by side with the map driver, link them into ``library``
+    (atomically) and seal it; a compiler error is a ComputationError with the compiler's
+    last line."""
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise ComputationError("the exact backend needs a C compiler (cc or gcc) on PATH")
     with tempfile.TemporaryDirectory(dir=library.parent) as work:
-        objects = [Path(work) / f"{i}.o" for i in range(len(sources))]
+        driver = Path(work) / "nh_map.c"
+        driver.write_text(MAP_DRIVER)
+        jobs = [(source, LEVELS[level]) for source in sources] + [(driver, ("-O2", "-fopenmp"))]
+        objects = [Path(work) / f"{i}.o" for i in range(len(jobs))]
         running = []
-        for source, target in zip(sources, objects, strict=True):
+        for (source, flags), target in zip(jobs, objects, strict=True):
             with open(target.with_suffix(".err"), "w") as messages:  # no pipe to fill
                 running.append(subprocess.Popen(
-                    [compiler, *LEVELS[level], "-fPIC", "-c", str(source), "-o", str(target)],
+                    [compiler, *flags, "-fPIC", "-c", str(source), "-o", str(target)],
                     stdout=subprocess.DEVNULL, stderr=messages))
         results = [(process.wait(), target.with_suffix(".err").read_text(errors="replace"))
                    for process, target in zip(running, objects, strict=True)]
         target = Path(work) / library.name
         if all(code == 0 for code, _ in results):
-            linked = subprocess.run([compiler, "-shared", *map(str, objects), "-o",
-                                     str(target), "-lm"], capture_output=True, text=True)
+            linked = subprocess.run([compiler, "-shared", "-fopenmp", *map(str, objects),
+                                     "-o", str(target), "-lm"], capture_output=True, text=True)
             results.append((linked.returncode, linked.stderr))
         for code, stderr in results:
             if code != 0:

@@ -5,7 +5,8 @@ collocation interval (nodes k-1 and k): the residual, its Jacobian and the lower
 the Hessian of ``lambda^T f``, all with respect to the interval's variables
 ``v = (x_k, x_{k-1}, r_k, r_{k-1})``. They are generated as C once per model and method,
 compiled (``nohands.native``: quick first, optimised later) and cached on disk, and
-evaluated over all intervals in one call (CasADi ``map``).
+evaluated over all intervals in one call, on ``NOHANDS_THREADS`` threads
+(``nohands.ocp.buffers.NativeMap``).
 The discretisation is opty's (backward Euler: f at node k; midpoint: at the average of k-1
 and k), so both backends pose the same NLP. IPOPT is the same cyipopt build as opty's.
 """
@@ -27,14 +28,14 @@ from nohands import sympy_casadi
 from nohands.data import cache_dir
 from nohands.files import content_key, is_sealed, locked, seal
 from nohands.model.build import model_cache_key
-from nohands.native import library_for
-from nohands.ocp.buffers import MappedBuffer
+from nohands.native import library_for, threads
+from nohands.ocp.buffers import NativeMap
 from nohands.sympy_casadi import to_casadi
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
 INFINITY = 1e20  # IPOPT's "no bound"
-CODE_FORMAT = 3
+CODE_FORMAT = 4  # with the library's layout (nohands.native: the map driver)
 FUNCTIONS = ("nh_residual", "nh_jacobian", "nh_hessian")  # a C file each
 
 
@@ -53,6 +54,7 @@ class IntervalFunctions:
     compile_s: float
     compiled: bool
     level: str  # the compiled code's: "quick" or "optimised" (nohands.native)
+    library: Path
 
 
 def _casadi_functions(model, method: str):
@@ -127,7 +129,7 @@ def interval_functions(model, method: str = "backward-euler") -> IntervalFunctio
             raise
         return interval_functions(model, method)
     return IntervalFunctions(*loaded, *sparsity, constants, time.perf_counter() - start,
-                             generated or compiled, level)
+                             generated or compiled, level, library)
 
 
 def _generate(model, method: str, sources: list[Path], patterns: Path) -> None:
@@ -181,8 +183,10 @@ class ExactNLP(cyipopt.Problem):
         self._lam = np.empty((self.intervals, self.n_eq))
         shared = [np.ascontiguousarray(self._known.T), np.asarray(self._constants, float),
                   np.array([float(problem.interval)])]
+        self.threads = threads()
         self._residual, self._jacobian, self._hessian = (
-            MappedBuffer(f, self.intervals, [self._v, *shared, *extra], shared=(2, 3))
+            NativeMap(functions.library, f, self.intervals, [self._v, *shared, *extra],
+                      shared=(2, 3), threads=self.threads)
             for f, extra in ((functions.residual, ()), (functions.jacobian, ()),
                              (functions.hessian, (self._lam,))))
         rows, self._values = problem.linear_instance_constraints()

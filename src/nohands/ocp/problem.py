@@ -115,6 +115,7 @@ class CollocationProblem:
                             "compiled": functions.compiled, "code_level": functions.level}
             self.cost = self._objective()
             self.nlp = ExactNLP(self, functions)
+            self.codegen["threads"] = self.nlp.threads
         options = [("max_iter", solver.max_iter), ("tol", solver.tol),
                    ("linear_solver", "mumps"), ("print_level", 0), ("sb", "yes"),
                    *(SPLIT_OPTIONS if self.splits else BACKEND_OPTIONS[solver.backend]),
