@@ -29,7 +29,7 @@ def test_compile_mode(monkeypatch):
 
 def test_threads(monkeypatch):
     monkeypatch.delenv("NOHANDS_THREADS", raising=False)
-    assert 1 <= threads() <= 8
+    assert threads() == 1
     monkeypatch.setenv("NOHANDS_THREADS", " 3 ")
     assert threads() == 3
     for bad in ("0", "-1", "two", "1.5", "1e3", "99999"):

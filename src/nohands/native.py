@@ -18,8 +18,8 @@ never results. ``NOHANDS_COMPILE`` chooses (docs/tasks.md, "Backends"):
 
 Every library also holds ``nh_map`` (``MAP_DRIVER``, compiled with OpenMP): it evaluates one
 of the generated functions at many points, split over ``NOHANDS_THREADS`` threads
-(``threads()``); each point's output is its own, so the thread count changes times, never
-results.
+(``threads()``, default 1); each point's output is its own, so the thread count changes
+times, never results.
 """
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from nohands.errors import ComputationError, InputError
-from nohands.files import atomic_write, is_sealed, locked, seal
+from nohands.files import atomic_write, content_key, is_sealed, locked, seal
 
 __all__ = ["LEVELS", "MAP_DRIVER", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mode",
            "library_for", "library_path", "threads"]
@@ -41,7 +41,6 @@ __all__ = ["LEVELS", "MAP_DRIVER", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mod
 MODES = ("auto", "quick", "optimised")
 LEVELS = {"quick": ("-O0",), "optimised": ("-O1",)}
 OPTIMISE_LIMIT_BYTES = 6_000_000  # the sources' total size above which auto stays quick
-MAX_THREADS = 8  # default thread cap: beyond, a call's ~400 points leave little to share
 # A CasADi-generated function (``eval``, its work sizes ``work``) at ``count`` points: input i
 # of point k at ``base[i] + k * stride[i]`` (stride 0: shared), output at ``out + k *
 # out_stride``; a block of points per thread, each thread its own work arrays. Non-zero if
@@ -69,7 +68,7 @@ int nh_map(nh_eval eval, nh_work work, nh_int count, int threads, int n_in,
     nh_int k;
     int i;
     failed |= !ready;
-    #pragma omp for schedule(static)
+    #pragma omp for schedule(dynamic, 8)
     for (k = 0; k < count; ++k) {
       if (!ready) continue;
       for (i = 0; i < n_in; ++i) arg[i] = base[i] + k * stride[i];
@@ -92,19 +91,20 @@ def compile_mode() -> str:
 
 
 def threads() -> int:
-    """``NOHANDS_THREADS`` (default: the cores this process may use, at most
-    ``MAX_THREADS``); another value than a positive integer is an InputError."""
-    text = os.environ.get("NOHANDS_THREADS", "").strip()
-    if not text:
-        return max(1, min(len(os.sched_getaffinity(0)), MAX_THREADS))
+    """``NOHANDS_THREADS`` (default 1: on a busy machine a parallel call waits for its
+    slowest thread's turn, measured 2-14x slower on two loaded cores); another value than a
+    positive integer is an InputError."""
+    text = os.environ.get("NOHANDS_THREADS", "").strip() or "1"
     if not text.isdigit() or not 1 <= int(text) <= 1024:
         raise InputError(f"NOHANDS_THREADS={text!r} is not a thread count (1 to 1024)")
     return int(text)
 
 
 def library_path(stem: Path, level: str) -> Path:
-    """Where the library ``stem`` compiled at ``level`` is cached."""
-    return stem.with_name(f"{stem.name}.{level}.so")
+    """Where the library ``stem`` compiled at ``level`` is cached (named by the level's
+    flags and the map driver too, so changing either compiles anew)."""
+    build = content_key({"flags": LEVELS[level], "driver": MAP_DRIVER}, 8)
+    return stem.with_name(f"{stem.name}.{level}.{build}.so")
 
 
 def _failed_path(library: Path) -> Path:

@@ -35,7 +35,7 @@ from nohands.sympy_casadi import to_casadi
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
 
 INFINITY = 1e20  # IPOPT's "no bound"
-CODE_FORMAT = 4  # with the library's layout (nohands.native: the map driver)
+CODE_FORMAT = 3
 FUNCTIONS = ("nh_residual", "nh_jacobian", "nh_hessian")  # a C file each
 
 

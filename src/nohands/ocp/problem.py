@@ -54,10 +54,13 @@ __all__ = ["CONVENTIONS", "CollocationProblem", "Conventions"]  # conventions re
 # curvature test their exact-Hessian solves wander off (Single-Pin lane switch 14 km/h,
 # w_t 100, 396 nodes: infeasibility 27 after 150 iterations), with the inertia test they
 # converge (137 iterations; docs/tasks.md, "Effort measures").
+# MUMPS without its MC64 column permutation (its scaling kept): the same optima in 40% less
+# CPU on the anchor (benchmarks/RESULTS.md, "Anchor: where an iteration goes")
+KKT_OPTIONS = (("mumps_permuting_scaling", 0),)
 BACKEND_OPTIONS = {"opty": (("hessian_approximation", "limited-memory"),),
                    "exact": (("hessian_approximation", "exact"),
-                             ("neg_curv_test_tol", 1e-10))}
-SPLIT_OPTIONS = (("hessian_approximation", "exact"),)  # exact backend, with power splits
+                             ("neg_curv_test_tol", 1e-10), *KKT_OPTIONS)}
+SPLIT_OPTIONS = (("hessian_approximation", "exact"), *KKT_OPTIONS)  # with power splits
 THESIS_IMPLIED = ("y_rate", "yaw_rate")  # by the velocity constraints, with backward Euler
 THESIS_INITIAL_ZERO = ("x", "y", "yaw", "roll", "rear_wheel", "steer", "front_wheel",
                        "y_rate", "yaw_rate", "roll_rate", "steer_rate")

@@ -44,7 +44,6 @@ from pathlib import Path
 from nohands.errors import InputError
 from nohands.files import content_key
 from nohands.interrupts import interrupts_handled
-from nohands.native import threads
 from nohands.spec import option_defaults
 from nohands.studies.store import FINISHED, HEARTBEAT_S, Store
 
@@ -331,10 +330,9 @@ _WORKER = {"parent": 0, "stopping": False, "solving": False, "raised": False}
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _worker_init(parent: int, threads: int) -> None:
-    """Pool initializer: die with ``parent``, stop on SIGINT/SIGTERM, evaluate on
-    ``threads`` threads (``NOHANDS_THREADS``)."""
-    os.environ["NOHANDS_THREADS"] = str(threads)
+def _worker_init(parent: int) -> None:
+    """Pool initializer: die with ``parent``, stop on SIGINT/SIGTERM."""
+
     _WORKER["parent"] = parent
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, _worker_stop)
@@ -552,10 +550,8 @@ def _execute(root: str, todo: dict, workers: int, scheduler: str | None, retry: 
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
     size = min(workers, len(todo))
-    given, share = os.environ.get("NOHANDS_THREADS", "").strip(), threads()
-    share = share if given else max(1, share // size)  # the user's count, or the cores shared
     pool = ProcessPoolExecutor(max_workers=size, mp_context=get_context("spawn"),
-                               initializer=_worker_init, initargs=(os.getpid(), share))
+                               initializer=_worker_init, initargs=(os.getpid(),))
     items, futures = iter(todo.items()), []
     try:
         # the first submits start the workers (spawn): they start ignoring Ctrl-C and SIGTERM
