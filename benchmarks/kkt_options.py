@@ -1,0 +1,118 @@
+"""IPOPT's MUMPS options on the plain-command matrix: the same optima, iterations, time.
+
+Each cell of ``plain_matrix.py`` that converges from the plain command (the no-counter-steer
+turns, the thesis-2025 turns and the default Single-Torso crosswind left out) is run as
+``nohands solve --model M --task T [--speed V] --profile P --json`` under each option set,
+given in full so the comparison does not depend on nohands' defaults. Rows go to a JSON-lines
+file (rows already there are skipped, so an interrupted run resumes), the comparison with
+IPOPT's defaults to a Markdown file.
+
+Run: ``.venv/bin/python benchmarks/kkt_options.py [--only TEXT]`` (writes
+benchmarks/kkt_options.jsonl and benchmarks/kkt_options.md).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from plain_matrix import MODELS, NOHANDS
+
+HERE = Path(__file__).resolve().parent
+OPTIONS = {  # name: (mumps_permuting_scaling, mumps_scaling)
+    "ipopt-default": (7, 77), "no-mc64": (0, 77), "scaling-4": (7, 4)}
+BASE = "ipopt-default"
+
+
+def cells() -> list[tuple[str, str, str | None, str]]:
+    return [(m, t, s, p) for p in ("default", "thesis-2025") for m in MODELS
+            for t, s in (("lane-switch", "14"), ("turn", None), ("crosswind", "18"))
+            if not (p == "thesis-2025" and t == "turn")
+            and not (p == "default" and m == "single-torso" and t == "crosswind")]
+
+
+def run(cell, option: str) -> dict:
+    model, task, speed, profile = cell
+    permuting, scaling = OPTIONS[option]
+    with tempfile.TemporaryDirectory() as out:
+        command = [*NOHANDS, "solve", "--model", model, "--task", task,
+                   *(["--speed", speed] if speed else []), "--profile", profile, "--json",
+                   "-q", "--out", out, "--overwrite",
+                   "--ipopt", f"mumps_permuting_scaling={permuting}",
+                   "--ipopt", f"mumps_scaling={scaling}"]
+        start = time.perf_counter()
+        done = subprocess.run(command, capture_output=True, text=True)
+        row = {"config": option, "cell": f"{profile} {model} {task}", "rc": done.returncode,
+               "wall": time.perf_counter() - start}
+        if done.returncode in (0, 1) and done.stdout.strip():
+            data = json.loads(done.stdout)
+            row.update({k: data.get(k) for k in ("converged", "hessian", "iterations",
+                                                 "energy_J", "objective", "solve_s")})
+        else:
+            row["err"] = done.stderr.strip()[-300:]
+    return row
+
+
+def table(rows: list[dict]) -> str:
+    by: dict[str, dict[str, dict]] = {}
+    for r in rows:
+        by.setdefault(r["cell"], {})[r["config"]] = r
+    others = [o for o in OPTIONS if o != BASE]
+    lines = ["| cell | " + " | ".join(f"{o}: iterations, objective rel. change, IPOPT [s]"
+                                      for o in OPTIONS) + " |",
+             "|---" * (len(OPTIONS) + 1) + "|"]
+    summary = {o: {"same": 0, "fewer": 0, "more": 0, "other optimum": 0} for o in others}
+    for cell, runs in by.items():
+        base = runs.get(BASE, {})
+        parts = []
+        for o in OPTIONS:
+            r = runs.get(o)
+            if not r or not r.get("converged"):
+                parts.append("not converged" if r else "-")
+                continue
+            change = ((r["objective"] - base["objective"]) / abs(base["objective"])
+                      if base.get("converged") else float("nan"))
+            parts.append(f"{r['iterations']}, {change:+.1e}, {r['solve_s']:.1f}")
+            if o != BASE and base.get("converged"):
+                key = ("other optimum" if abs(change) > 1e-8 else
+                       "same" if r["iterations"] == base["iterations"] else
+                       "fewer" if r["iterations"] < base["iterations"] else "more")
+                summary[o][key] += 1
+        lines.append(f"| {cell} | " + " | ".join(parts) + " |")
+    lines.append("")
+    lines += [f"- {o} against {BASE}: " + ", ".join(f"{v} {k}" for k, v in s.items())
+              for o, s in summary.items()]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = lambda message: sys.exit(f"kkt_options.py: error: {message}")
+    parser.add_argument("--only", default="", help="run only cells whose text contains this")
+    parser.add_argument("--results", type=Path, default=HERE / "kkt_options.jsonl")
+    args = parser.parse_args()
+    rows = ([json.loads(line) for line in args.results.read_text().splitlines()]
+            if args.results.is_file() else [])
+    done = {(r["config"], r["cell"]) for r in rows if r.get("rc") in (0, 1)}
+    for option in OPTIONS:
+        for cell in cells():
+            name = f"{cell[3]} {cell[0]} {cell[1]}"
+            if (option, name) in done or args.only not in name:
+                continue
+            row = run(cell, option)
+            rows.append(row)
+            with args.results.open("a") as out:
+                out.write(json.dumps(row) + "\n")
+            print(json.dumps(row), flush=True)
+    (HERE / "kkt_options.md").write_text(
+        "# MUMPS options on the plain-command matrix\n\n"
+        "`.venv/bin/python benchmarks/kkt_options.py` (docstring). Objective change relative "
+        f"to {BASE}; a change above 1e-8 counts as another optimum.\n\n" + table(rows))
+
+
+if __name__ == "__main__":
+    main()
