@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -89,14 +90,30 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _fail(message: str):
+    print(f"kkt_options.py: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def _rows(results: Path) -> list[dict]:
+    """The rows recorded in ``results`` (none if it does not exist)."""
+    if not os.access(results.parent, os.W_OK):
+        _fail(f"cannot write {results}: no writable folder {results.parent}")
+    if not results.is_file():
+        return []
+    try:
+        return [json.loads(line) for line in results.read_text().splitlines()]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        _fail(f"cannot read {results}: {error}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.error = lambda message: sys.exit(f"kkt_options.py: error: {message}")
+    parser.error = _fail
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
     parser.add_argument("--results", type=Path, default=HERE / "kkt_options.jsonl")
     args = parser.parse_args()
-    rows = ([json.loads(line) for line in args.results.read_text().splitlines()]
-            if args.results.is_file() else [])
+    rows = _rows(args.results)
     done = {(r["config"], r["cell"]) for r in rows if r.get("rc") in (0, 1)}
     for option in OPTIONS:
         for cell in cells():

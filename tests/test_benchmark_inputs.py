@@ -52,6 +52,9 @@ def _missing_run(tmp_path: Path) -> Path:
     ("sweep_scaling.py", ("--out", "{tmp}/no/such/folder/out.md"), "cannot write"),
     ("sweep_scaling.py", ("--store", "{tmp}/none"), "no result store at"),
     ("sweep_scaling.py", ("--store", "{corrupt}"), "is not an SQLite database"),
+    ("kkt_options.py", ("--bogus",), "unrecognized arguments: --bogus"),
+    ("kkt_options.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
+    ("kkt_options.py", ("--results", "{corrupt}/catalogue.sqlite"), "cannot read"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
