@@ -860,7 +860,6 @@ def _cmd_solve(args) -> int:
 
     from nohands.ocp import Reporter, solve
     from nohands.ocp.calibrate import RMS_TOLERANCE
-    from nohands.plots import plot_run
     from nohands.spec import run_spec
 
     options = solve_options(args)
@@ -876,6 +875,8 @@ def _cmd_solve(args) -> int:
     folder = result.save(folder)
     LOG.info(f"figures: drawing them into {folder}")
     mark = time.perf_counter()
+    from nohands.plots import plot_run
+
     plot_run(result, folder)
     LOG.info(f"figures: {time.perf_counter() - mark:.1f} s")
     summary, outcome = result.summary(), result.outcome

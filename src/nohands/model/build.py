@@ -30,7 +30,6 @@ from nohands.components import Constant, Variable, registered_joints
 from nohands.config import ModelSpec
 from nohands.data import cache_dir
 from nohands.files import atomic_write, content_key, is_sealed, locked, seal, source_digest
-from nohands.model.linsolve import block_cramer
 
 __all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
@@ -157,6 +156,7 @@ def _load(path: Path) -> Model | None:
 
 def _build(spec: ModelSpec) -> Model:
     from nohands.model.assembly import assemble, describe
+    from nohands.model.linsolve import block_cramer
 
     start = time.perf_counter()
     system, parts = assemble(spec)

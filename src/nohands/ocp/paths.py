@@ -16,7 +16,6 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from nohands.config import PathSpec
 
@@ -173,6 +172,8 @@ class Sampled(_YOfX):
     """A smooth y(x) through given points (not-a-knot cubic spline)."""
 
     def __init__(self, points) -> None:
+        from scipy.interpolate import CubicSpline
+
         points = np.asarray(points, dtype=float)
         super().__init__(points[-1, 0])
         self._spline = CubicSpline(points[:, 0], points[:, 1])

@@ -26,7 +26,6 @@ import time
 
 import numpy as np
 import sympy as sm
-from opty import Problem
 from scipy import sparse
 from sympy.core.function import AppliedUndef
 from sympy.physics.mechanics import dynamicsymbols
@@ -125,6 +124,8 @@ class CollocationProblem:
 
     def _opty_problem(self):
         """opty's Problem (code generated and compiled by opty, timed in ``codegen``)."""
+        from opty import Problem
+
         model = self.model
         symbols = {**model.coordinates, **model.speeds, **model.inputs}
         with _opty_codegen_timer(self.codegen):
