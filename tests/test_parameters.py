@@ -203,3 +203,17 @@ def test_unknown_names(data_path):
         load_parameters("Fisher", "Jason")
     with pytest.raises(InputError, match="unknown profile"):
         load_parameters("Browser", "Jason", "thesis")
+
+
+@pytest.mark.parametrize("profile", ["default", "thesis-2025"])
+def test_moore_parameters_as_dtk(profile, data_path):
+    """nohands' Moore conversion (no dtk import on the solve path) is dtk's to the last bit."""
+    from dtk.bicycle import benchmark_to_moore as dtk_moore
+
+    from nohands.model.values import benchmark_to_moore
+
+    par = load_parameters("Browser", "Jason", profile, parse_model("double-combi"))
+    for bench in (par.benchmark, par.bicycle_benchmark):
+        ours, theirs = benchmark_to_moore(bench), dtk_moore(bench)
+        assert ours == {key: theirs[key] for key in ours}
+

@@ -1,21 +1,23 @@
 """Numeric values of a model's constants from ``Parameters``.
 
-The bicycle's Meijaard (benchmark) parameters are converted to Moore's with
-``dtk.bicycle.benchmark_to_moore``; the rider's segments and joint points, given in the
+The bicycle's Meijaard (benchmark) parameters are converted to Moore's by
+``benchmark_to_moore`` (``dtk.bicycle.benchmark_to_moore``'s formulas, without importing dtk,
+which loads matplotlib); the rider's segments and joint points, given in the
 benchmark frame, are expressed in the rider bodies' frames (the rear frame at its upright
 pitch, rotated by ``frame_pitch`` about y). Each rider joint gives its own constants' values
 (``parameter_values``: spring-dampers, axis tilts, seat pitch, CombiJoint factor).
 """
 from __future__ import annotations
 
+from math import cos, sin, tan
+
 import numpy as np
-from dtk.bicycle import benchmark_to_moore
 
 from nohands.components import PLACES, joint_classes, leg_classes, registered_joints
 from nohands.errors import InputError
 from nohands.parameters import Parameters, Segment, pitch_dcm
 
-__all__ = ["constant_values", "named_values"]
+__all__ = ["benchmark_to_moore", "constant_values", "named_values"]
 
 
 def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
@@ -79,6 +81,34 @@ def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
     if pedalling:
         values.update(_leg_values(parameters, rear))
     return {name: float(value) for name, value in values.items()}
+
+
+def benchmark_to_moore(bench: dict) -> dict[str, float]:
+    """Moore's parameters of the Whipple bicycle from the benchmark's: the subset the models
+    use, computed as ``dtk.bicycle.benchmark_to_moore`` does (to the last bit)."""
+    lam, r_r, r_f, w = bench["lam"], bench["rR"], bench["rF"], bench["w"]
+    d1 = cos(lam) * (bench["c"] + w - r_r * tan(lam))
+    d3 = -cos(lam) * (bench["c"] - r_f * tan(lam))
+    l4 = (bench["zH"] + r_f) * cos(lam) + (bench["xH"] - w) * sin(lam)
+    moore = {
+        "rf": r_f, "rr": r_r, "d1": d1, "d3": d3,
+        "d2": (r_r + d1 * sin(lam) - r_f + d3 * sin(lam)) / cos(lam),
+        "l1": bench["xB"] * cos(lam) - bench["zB"] * sin(lam) - r_r * sin(lam),
+        "l2": bench["xB"] * sin(lam) + bench["zB"] * cos(lam) + r_r * cos(lam),
+        "l3": (bench["xH"] - w - l4 * sin(lam)) / cos(lam), "l4": l4,
+        "mc": bench["mB"], "md": bench["mR"], "me": bench["mH"], "mf": bench["mF"],
+        "id11": bench["IRxx"], "id22": bench["IRyy"], "if11": bench["IFxx"],
+        "if22": bench["IFyy"],
+    }
+    rotation = pitch_dcm(lam)  # dtk.inertia.y_rot
+    for body, key in (("B", "c"), ("H", "e")):
+        inertia = np.array([[bench[f"I{body}xx"], 0.0, bench[f"I{body}xz"]],
+                            [0.0, bench[f"I{body}yy"], 0.0],
+                            [bench[f"I{body}xz"], 0.0, bench[f"I{body}zz"]]])
+        rotated = rotation @ inertia @ rotation.T
+        moore.update({f"i{key}11": float(rotated[0, 0]), f"i{key}22": float(rotated[1, 1]),
+                      f"i{key}33": float(rotated[2, 2]), f"i{key}31": float(rotated[2, 0])})
+    return moore
 
 
 def _leg_values(parameters: Parameters, rear: np.ndarray) -> dict[str, float]:
