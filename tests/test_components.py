@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -14,6 +15,9 @@ from nohands.components import (
     JOINT_CHOICES,
     PLACES,
     Dof,
+    joint_class,
+    joint_declaration,
+    joint_sources,
     register_joint,
     registered_joints,
     unregister_joint,
@@ -184,3 +188,31 @@ def test_symbols_have_descriptions():
     for component in (*joints, *(g for j in joints for g in j.load_groups)):
         for symbol in (*component.symbols.values(), *component.q, *component.u):
             assert component.descriptions.get(symbol), (component, symbol)
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_declarations_are_the_components(place):
+    """Each built-in joint declares (``nohands.model.joints``) what its component inherits."""
+    for kind in JOINT_CHOICES[place]:
+        declared, cls = joint_declaration(place, kind), joint_class(place, kind)
+        assert issubclass(cls, declared)
+        assert declared.place == cls.place == place and declared.dofs is cls.dofs
+
+
+def test_cache_key_without_importing_a_joint(tmp_path, monkeypatch):
+    """A joint named by import path counts in the model cache key by its file, which the key
+    reads without importing the module; a change of that file changes the key."""
+    module = tmp_path / "outside_joints.py"
+    module.write_text("class Joint:\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = model_cache_key(ModelSpec())
+    register_joint("neck", "outside", "outside_joints:Joint")
+    try:
+        assert module in joint_sources()
+        named = model_cache_key(ModelSpec())
+        module.write_text("class Joint:\n    dofs = ()\n")
+        assert len({before, named, model_cache_key(ModelSpec())}) == 3
+        assert "outside_joints" not in sys.modules
+    finally:
+        unregister_joint("neck", "outside")
+    assert model_cache_key(ModelSpec()) == before

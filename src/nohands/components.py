@@ -11,23 +11,29 @@ The legs are ``LEG_KINDS``: ``lumped`` (no components; their mass is in the rear
 
 Rider joints are registered per place (``seat``, ``torso``, ``neck``) under a kind
 (``pin``, ``combi``, ``weld``); ``register_joint`` adds one at run time. This module imports
-nothing heavy: the built-in joints are named by import path and loaded when first needed.
+nothing heavy: the built-in joints are named by import path and loaded when first needed,
+and what they declare (dofs, constants' values: ``joint_declaration``) is read from
+``nohands.model.joints`` without loading their components (symbrim).
 
 Adding a joint (one place): subclass the place's base connection (``SeatBase``,
-``TorsoJointBase`` or ``NeckBase``) and ``RiderJointMixin`` in ``nohands.model.rider``, define
+``TorsoJointBase`` or ``NeckBase``) in ``nohands.model.rider`` and ``RiderJointMixin``, define
 ``q``/``u`` in the order of the class' ``dofs``, implement ``actuation(i)`` for its actuated
 dofs and ``parameter_values``, then ``register_joint(place, kind, cls)``.
 """
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import inspect
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 __all__ = ["JOINT_CHOICES", "LEG_KINDS", "PLACES", "Constant", "Dof", "Input", "Known", "Variable",
-           "joint_class", "joint_classes", "joint_kinds", "leg_classes", "register_joint",
-           "registered_joints", "unregister_joint"]
+           "joint_class", "joint_classes", "joint_declaration", "joint_declarations",
+           "joint_kinds", "joint_sources", "leg_classes", "register_joint", "registered_joints",
+           "unregister_joint"]
 
 INF = math.inf
 TORQUE_LIMIT = 500.0  # N m, default bound of every torque input
@@ -155,6 +161,9 @@ class Known:
 # --- registry of rider joints -----------------------------------------------------------------
 PLACES = {"seat": "seat", "torso": "torso_joint", "neck": "neck"}  # place: component name
 _RIDER = "nohands.model.rider"
+# modules whose components' declarations (``RiderJointMixin`` subclasses of the same names,
+# without symbrim) are in another module
+_DECLARED_IN = {_RIDER: "nohands.model.joints"}
 _JOINTS: dict[str, dict[str, type | str]] = {
     "seat": {"pin": f"{_RIDER}:PinSeat", "combi": f"{_RIDER}:CombiSeat",
              "weld": f"{_RIDER}:WeldSeat"},
@@ -185,8 +194,7 @@ def joint_class(place: str, kind: str) -> type:
     """The component class of the ``kind`` joint at ``place`` (imported when first used)."""
     cls = _JOINTS[place][kind]
     if isinstance(cls, str):
-        module, _, name = cls.partition(":")
-        cls = _JOINTS[place][kind] = getattr(importlib.import_module(module), name)
+        cls = _JOINTS[place][kind] = _load(cls)
     return cls
 
 
@@ -208,17 +216,62 @@ LEG_KINDS: dict[str, tuple[tuple[str, str], ...]] = {
 
 def leg_classes(rider) -> tuple[tuple[str, type], ...]:
     """(component name, class) of the hips and legs of a ``RiderSpec``, in state order."""
-    found = []
-    for name, path in LEG_KINDS[rider.legs]:
-        module, _, attr = path.partition(":")
-        found.append((name, getattr(importlib.import_module(module), attr)))
-    return tuple(found)
+    return tuple((name, _load(path)) for name, path in LEG_KINDS[rider.legs])
+
+
+def _load(path: str) -> type:
+    """The class named ``"module:name"``."""
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def registered_joints() -> tuple[tuple[str, str, type], ...]:
     """(place, kind, class) of every registered joint."""
     return tuple((place, kind, joint_class(place, kind))
                  for place, kinds in _JOINTS.items() for kind in kinds)
+
+
+# --- what the joints declare, without loading them -------------------------------------------
+def _declared(entry: type | str) -> type | None:
+    """The declaration of a component named ``"module:name"`` kept apart from it, if any."""
+    if isinstance(entry, str):
+        module, _, name = entry.partition(":")
+        if module in _DECLARED_IN:
+            return getattr(importlib.import_module(_DECLARED_IN[module]), name, None)
+    return None
+
+
+def joint_declaration(place: str, kind: str) -> type:
+    """The class declaring the ``kind`` joint at ``place`` (``dofs``, ``actuated_dofs()``,
+    ``parameter_values``): a built-in joint's from ``nohands.model.joints`` (no symbrim
+    loaded), else the component class."""
+    return _declared(_JOINTS[place][kind]) or joint_class(place, kind)
+
+
+def joint_declarations(rider) -> tuple[tuple[str, type], ...]:
+    """(component name, declaring class) of each joint, then each hip and leg, of a
+    ``RiderSpec``, as ``joint_classes`` and ``leg_classes`` give them."""
+    joints = [(PLACES[place], joint_declaration(place, kind))
+              for place, kind in zip(PLACES, rider.joints, strict=True)]
+    legs = [(name, _declared(path) or _load(path)) for name, path in LEG_KINDS[rider.legs]]
+    return (*joints, *legs)
+
+
+def joint_sources() -> set[Path]:
+    """The files defining the registered joints (for cache keys): a class's module and its
+    nohands bases'; a joint named by import path, its module's file, found without importing
+    it (its nohands bases are in ``nohands.model``, whose modules the keys hash anyway)."""
+    found = set()
+    for place, kinds in _JOINTS.items():
+        for kind, entry in kinds.items():
+            spec = isinstance(entry, str) and importlib.util.find_spec(entry.partition(":")[0])
+            if spec and spec.origin:
+                found.add(Path(spec.origin))
+            else:
+                cls = joint_class(place, kind)
+                found.update(Path(inspect.getfile(base)) for base in cls.__mro__
+                             if base.__module__.startswith("nohands") or base is cls)
+    return found
 
 
 class _JointChoices(Mapping):

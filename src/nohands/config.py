@@ -9,7 +9,7 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
-from nohands.components import JOINT_CHOICES, LEG_KINDS, joint_class
+from nohands.components import JOINT_CHOICES, LEG_KINDS, joint_declaration
 from nohands.errors import InputError, require_choice
 
 __all__ = ["BACKENDS", "DEFAULT_MODEL", "JOINT_CHOICES", "MODEL_NAMES", "PROFILES",
@@ -67,7 +67,7 @@ class RiderSpec:
         """Names of the actuated joints (those with an actuated dof), ordered seat, torso,
         neck."""
         return tuple(place for place, kind in zip(JOINT_CHOICES, self.joints, strict=True)
-                     if joint_class(place, kind).actuated_dofs())
+                     if joint_declaration(place, kind).actuated_dofs())
 
     @property
     def name(self) -> str:

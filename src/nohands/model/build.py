@@ -26,7 +26,7 @@ from pathlib import Path
 import sympy as sm
 from sympy.physics.mechanics import dynamicsymbols
 
-from nohands.components import Constant, Variable, registered_joints
+from nohands.components import Constant, Variable, joint_sources
 from nohands.config import ModelSpec
 from nohands.data import cache_dir
 from nohands.files import atomic_write, content_key, is_sealed, locked, seal, source_digest
@@ -105,11 +105,8 @@ class Model:
 
 def model_cache_key(spec: ModelSpec) -> str:
     """Content hash of everything the symbolic model depends on."""
-    sources = {*Path(__file__).parent.glob("*.py"), Path(inspect.getfile(Constant))}
-    for _, _, cls in registered_joints():
-        sources.update(Path(inspect.getfile(base)) for base in cls.__mro__
-                       if base.__module__.startswith("nohands") or base is cls)
-    sources = sorted(sources)
+    sources = sorted({*Path(__file__).parent.glob("*.py"), Path(inspect.getfile(Constant)),
+                      *joint_sources()})
     payload = {
         "format": CACHE_FORMAT,
         "spec": asdict(spec),

@@ -22,14 +22,13 @@ feet held on the pedals of symbrim's massless cranks by its holonomic pedals (as
 Every joint (and each leg, for its knee) is a ``RiderJointMixin``: it declares its dofs (any
 number; names, units, default bounds), gives ``actuation(i)`` (axis, child frame, parent
 frame) for each actuated dof, so the load groups in ``nohands.model.loads`` can actuate and
-damp it, and gives its constants' values (``parameter_values``; a dof's stiffness and
-damping are the rider's ``stiffness``/``damping`` under ``place + tag``, e.g.
-``torso_twist``, else under ``place``). The joints are registered by place and kind in
+damp it, and gives its constants' values. The built-in joints' declarations (place, dofs,
+constants' values) are their same-named bases in ``nohands.model.joints``, which import no
+symbrim; the classes here add the mechanics. The joints are registered by place and kind in
 ``nohands.components``.
 """
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
 from symbrim.bicycle import WhippleBicycle
@@ -68,7 +67,8 @@ from sympy.physics.mechanics import (
     inertia,
 )
 
-from nohands.components import Dof, Variable
+from nohands.model import joints
+from nohands.model.joints import RiderJointMixin
 
 __all__ = ["BicycleRiderLean", "CombiSeat", "Head", "LeanRider", "LeftHip", "LeftLeg",
            "LowerTorso", "NeckBase", "PinNeck", "PinSeat", "PinTorsoJoint", "RiderJointMixin",
@@ -151,105 +151,8 @@ class Head(_SegmentMixin, NewtonianBodyMixin, ModelBase):
     point_names = ("neck", "top")
 
 
-class RiderJointMixin:
-    """A rider joint that describes itself: its dofs, their loads and its parameter values.
-
-    ``dofs`` lists the joint's degrees of freedom in the order of ``q`` and ``u``. Each
-    actuated dof gets a torque and a spring-damper about the axis ``actuation(i)`` gives.
-    ``place`` keys the joint's stiffness and damping in ``RiderParameters``.
-    """
-
-    place: ClassVar[str] = ""
-    dofs: ClassVar[tuple[Dof, ...]] = ()
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {}  # name: (description, unit)
-
-    @classmethod
-    def variables(cls, owner: str) -> tuple[Variable, ...]:
-        """The joint's variables (coordinates, speeds, inputs), as ``owner``."""
-        return tuple(v for dof in cls.dofs for v in dof.variables(owner))
-
-    @classmethod
-    def actuated_dofs(cls) -> tuple[int, ...]:
-        """Indices (into ``q``/``u``) of the actuated dofs."""
-        return tuple(i for i, dof in enumerate(cls.dofs) if dof.actuated)
-
-    @classmethod
-    def parameter_values(cls, rider, name: str) -> dict[str, float]:
-        """Values of the joint's constants for ``rider`` (``RiderParameters``), by symbol
-        name, the joint being called ``name``: its spring-dampers and ``_joint_values``."""
-        values = {}
-        for i in cls.actuated_dofs():
-            tag, key = cls.dofs[i].tag, f"{cls.place}{cls.dofs[i].tag}"
-            values[f"{name}_spring_damper_k{tag}"] = rider.stiffness.get(
-                key, rider.stiffness[cls.place])
-            values[f"{name}_spring_damper_c{tag}"] = rider.damping.get(
-                key, rider.damping[cls.place])
-            values[f"{name}_spring_damper_q_ref{tag}"] = 0.0
-        values.update({f"{name}_{key}": value
-                       for key, value in cls._joint_values(rider).items()})
-        return {key: float(value) for key, value in values.items()}
-
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        """Values of the joint's own symbols (``symbols`` keys) for ``rider``."""
-        return {}
-
-    @property
-    def descriptions(self) -> dict[object, str]:
-        """Descriptions of the joint's coordinates, speeds and symbols."""
-        found = dict(super().descriptions)
-        for dof, q, u in zip(self.dofs, self.q, self.u, strict=False):
-            found[q] = dof.description
-            found[u] = f"Rate of the {dof.name}."
-        for key, (text, _) in self.symbol_descriptions.items():
-            if key in self.symbols:
-                found[self.symbols[key]] = text
-        return found
-
-    def actuation(self, index: int) -> tuple[Vector, ReferenceFrame, ReferenceFrame]:
-        """(axis, child frame, parent frame) of the torque on actuated dof ``index``."""
-        if index != 0:
-            raise NotImplementedError(f"{type(self).__name__} has no actuated dof {index}")
-        return (self.lean_axis, *self.lean_frames)
-
-    @property
-    def lean_joint(self) -> PinJoint:
-        """The pin joint."""
-        return self._lean_joint
-
-    @property
-    def lean_axis(self) -> Vector:
-        """Rotation axis (fixed in both frames)."""
-        return self._lean_axis
-
-    @property
-    def lean_frames(self) -> tuple[ReferenceFrame, ReferenceFrame]:
-        """(child frame, parent frame) between which the joint torque acts."""
-        return self._lean_frames
-
-
-def _lean(name: str, where: str, limit_deg: float) -> Dof:
-    """An actuated lean dof (rotation about the joint's lean axis), final value zero."""
-    return Dof(name, "rad", f"Lean angle of the {where}.", -math.radians(limit_deg),
-               math.radians(limit_deg), final=0.0, actuated=True,
-               input=name.replace("_lean", "_torque"),
-               input_description=f"Muscle torque leaning the {where}.")
-
-
-_ALPHA = ("Pitch of the rider frames (and the seat lean axis) w.r.t. the rear frame.", "rad")
-_TILT = ("Tilt of the lean axis about the y axis of the body below.", "rad")
-
-
-class PinSeat(RiderJointMixin, SideLeanSeat):
+class PinSeat(joints.PinSeat, SideLeanSeat):
     """symbrim's side-lean seat about the lower torso's ``seat`` point."""
-
-    place = "seat"
-    dofs = (_lean("seat_lean", "lower torso on the saddle", 45.0),)
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"alpha": _ALPHA}
-
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        return {"alpha": rider.frame_pitch}
 
     def _define_kinematics(self) -> None:
         self.pelvis_interpoint = self.pelvis.point("seat")
@@ -259,20 +162,8 @@ class PinSeat(RiderJointMixin, SideLeanSeat):
         self._lean_frames = (self.pelvis.frame, self.rear_frame.saddle.frame)
 
 
-class CombiSeat(RiderJointMixin, SeatBase):
+class CombiSeat(joints.CombiSeat, SeatBase):
     """Lateral slide along the saddle plus lean, coupled holonomically (the CombiJoint)."""
-
-    place = "seat"
-    dofs = (_lean("seat_lean", "lower torso on the saddle", 45.0),
-            Dof("seat_shift", "m", "Lateral slide of the lower torso along the saddle.",
-                -0.1, 0.1, dependent=True))
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {
-        "alpha": _ALPHA,
-        "shift_factor": ("CombiJoint coupling: lean angle per unit of slide.", "rad/m")}
-
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        return {"alpha": rider.frame_pitch, "shift_factor": rider.shift_factor}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -307,15 +198,8 @@ class CombiSeat(RiderJointMixin, SeatBase):
             self.symbols["shift_factor"] * self.q[1] - self.q[0])
 
 
-class WeldSeat(RiderJointMixin, SeatBase):
+class WeldSeat(joints.WeldSeat, SeatBase):
     """Lower torso welded to the saddle, pitched by ``alpha`` like the other seats' frames."""
-
-    place = "seat"
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"alpha": _ALPHA}
-
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        return {"alpha": rider.frame_pitch}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -334,8 +218,6 @@ class WeldSeat(RiderJointMixin, SeatBase):
 
 class _PinBetween(RiderJointMixin):
     """Pin joint from ``parent_body`` to ``child_body`` at their ``point_name`` points."""
-
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -387,18 +269,11 @@ class TorsoJointBase(SacrumBase):
         return self.torso
 
 
-class PinTorsoJoint(_PinBetween, TorsoJointBase):
+class PinTorsoJoint(joints.PinTorsoJoint, _PinBetween, TorsoJointBase):
     """Lean of the upper torso relative to the lower torso."""
 
-    place = "torso"
-    dofs = (_lean("torso_lean", "upper torso relative to the lower torso", 45.0),)
 
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        return {"axis_tilt": rider.torso_axis_tilt}
-
-
-class SphericalTorsoJoint(RiderJointMixin, TorsoJointBase):
+class SphericalTorsoJoint(joints.SphericalTorsoJoint, TorsoJointBase):
     """Lean, flexion and twist of the upper torso relative to the lower torso (docs/models.md).
 
     Body-fixed rotations from a frame of the lower torso tilted by ``axis_tilt`` about its y
@@ -408,23 +283,6 @@ class SphericalTorsoJoint(RiderJointMixin, TorsoJointBase):
     upper torso), so it is the generalised force of its own coordinate alone: the
     spring-dampers are conservative in ``k`` and every torque's power is torque times rate.
     """
-
-    place = "torso"
-    dofs = (_lean("torso_lean", "upper torso relative to the lower torso", 45.0),
-            Dof("torso_flexion", "rad", "Flexion (forward bend) of the upper torso relative to "
-                "the lower torso.", -math.radians(45.0), math.radians(45.0), final=0.0,
-                actuated=True, input="torso_flexion_torque", tag="_flexion",
-                input_description="Muscle torque bending the upper torso forward."),
-            Dof("torso_twist", "rad", "Twist of the upper torso relative to the lower torso "
-                "about its spine (positive to the right).", -math.radians(45.0),
-                math.radians(45.0), final=0.0, actuated=True, input="torso_twist_torque",
-                tag="_twist", input_description="Muscle torque twisting the upper torso to "
-                "the right."))
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT}
-
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        return {"axis_tilt": rider.torso_axis_tilt}
 
     def _define_objects(self) -> None:
         super()._define_objects()
@@ -456,10 +314,8 @@ class SphericalTorsoJoint(RiderJointMixin, TorsoJointBase):
         return self._axes[index], self._gimbal[index + 1], self._gimbal[index]
 
 
-class WeldTorsoJoint(_WeldBetween, TorsoJointBase):
+class WeldTorsoJoint(joints.WeldTorsoJoint, _WeldBetween, TorsoJointBase):
     """Upper torso welded to the lower torso."""
-
-    place = "torso"
 
 
 class NeckBase(ConnectionBase):
@@ -484,21 +340,12 @@ class NeckBase(ConnectionBase):
         return self.head
 
 
-class PinNeck(_PinBetween, NeckBase):
+class PinNeck(joints.PinNeck, _PinBetween, NeckBase):
     """Lean of the head relative to the upper torso at the acromion level."""
 
-    place = "neck"
-    dofs = (_lean("neck_lean", "head relative to the upper torso", 60.0),)
 
-    @classmethod
-    def _joint_values(cls, rider) -> dict[str, float]:
-        return {"axis_tilt": rider.neck_axis_tilt}
-
-
-class WeldNeck(_WeldBetween, NeckBase):
+class WeldNeck(joints.WeldNeck, _WeldBetween, NeckBase):
     """Head welded to the upper torso."""
-
-    place = "neck"
 
 
 class LeanRider(ModelBase):
@@ -618,27 +465,7 @@ class _HipMixin(RiderJointMixin):
     pedal), the adduction (knee in or out) is independent.
     """
 
-    place = "hip"
-    side = ""
     _signs: ClassVar[tuple[int, int, int]] = (1, 1, 1)  # symbrim's amounts (q0, +-q1, +-q2)
-
-    @classmethod
-    def _hip_dofs(cls, side: str) -> tuple[Dof, ...]:
-        where = f"the {side} thigh relative to the lower torso"
-        return (
-            Dof(f"{side}_hip_flexion", "rad", f"Flexion (forward swing) of {where}.",
-                -math.radians(60.0), math.radians(150.0), dependent=True, actuated=True,
-                input=f"{side}_hip_flexion_torque", tag="_flexion", guess=0.8,
-                input_description=f"Muscle torque flexing the {side} hip."),
-            Dof(f"{side}_hip_adduction", "rad", f"Adduction (knee inward) of {where}.",
-                -math.radians(45.0), math.radians(45.0), actuated=True,
-                input=f"{side}_hip_adduction_torque", tag="_adduction",
-                input_description=f"Muscle torque adducting the {side} hip."),
-            Dof(f"{side}_hip_rotation", "rad", f"Endorotation of {where} about its long axis.",
-                -math.radians(60.0), math.radians(60.0), dependent=True, actuated=True,
-                input=f"{side}_hip_rotation_torque", tag="_rotation",
-                input_description=f"Muscle torque endorotating the {side} hip."),
-        )
 
     def _define_kinematics(self) -> None:
         super()._define_kinematics()
@@ -660,19 +487,15 @@ class _HipMixin(RiderJointMixin):
         return self._axes[index], self._gimbal[index + 1], self._gimbal[index]
 
 
-class LeftHip(_HipMixin, SphericalLeftHip):
+class LeftHip(joints.LeftHip, _HipMixin, SphericalLeftHip):
     """Spherical left hip (symbrim's ``SphericalLeftHip``)."""
 
-    side = "left"
-    dofs = _HipMixin._hip_dofs("left")
     _signs = (1, -1, 1)
 
 
-class RightHip(_HipMixin, SphericalRightHip):
+class RightHip(joints.RightHip, _HipMixin, SphericalRightHip):
     """Spherical right hip (symbrim's ``SphericalRightHip``)."""
 
-    side = "right"
-    dofs = _HipMixin._hip_dofs("right")
     _signs = (1, 1, -1)
 
 
@@ -684,15 +507,6 @@ class _KneeLegMixin(RiderJointMixin, TwoPinStickLegMixin):
     The foot keeps its own mass, mass centre and inertia (symbrim's foot body), so the shank
     plus foot is one rigid segment.
     """
-
-    place = "knee"
-
-    @classmethod
-    def _knee_dofs(cls, side: str) -> tuple[Dof, ...]:
-        return (Dof(f"{side}_knee", "rad", f"Flexion of the {side} knee (shank relative to "
-                    "the thigh).", 0.0, math.radians(160.0), dependent=True, actuated=True,
-                    input=f"{side}_knee_torque", guess=1.4,
-                    input_description=f"Muscle torque flexing the {side} knee."),)
 
     @property
     def descriptions(self) -> dict[object, str]:
@@ -735,15 +549,11 @@ class _KneeLegMixin(RiderJointMixin, TwoPinStickLegMixin):
         return -self.thigh.y, self.shank.frame, self.thigh.frame
 
 
-class LeftLeg(_KneeLegMixin, TwoPinStickLeftLeg):
+class LeftLeg(joints.LeftLeg, _KneeLegMixin, TwoPinStickLeftLeg):
     """Left leg: thigh, and shank with the foot (symbrim's ``TwoPinStickLeftLeg``, ankle
     welded)."""
 
-    dofs = _KneeLegMixin._knee_dofs("left")
 
-
-class RightLeg(_KneeLegMixin, TwoPinStickRightLeg):
+class RightLeg(joints.RightLeg, _KneeLegMixin, TwoPinStickRightLeg):
     """Right leg: thigh, and shank with the foot (symbrim's ``TwoPinStickRightLeg``, ankle
     welded)."""
-
-    dofs = _KneeLegMixin._knee_dofs("right")

@@ -5,7 +5,8 @@ The bicycle's Meijaard (benchmark) parameters are converted to Moore's by
 which loads matplotlib); the rider's segments and joint points, given in the
 benchmark frame, are expressed in the rider bodies' frames (the rear frame at its upright
 pitch, rotated by ``frame_pitch`` about y). Each rider joint gives its own constants' values
-(``parameter_values``: spring-dampers, axis tilts, seat pitch, CombiJoint factor).
+(``parameter_values``: spring-dampers, axis tilts, seat pitch, CombiJoint factor), read from
+its declaration (``nohands.components.joint_declaration``: no symbrim loaded).
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from math import cos, sin, tan
 
 import numpy as np
 
-from nohands.components import PLACES, joint_classes, leg_classes, registered_joints
+from nohands.components import PLACES, joint_declaration, joint_declarations, joint_kinds
 from nohands.errors import InputError
 from nohands.parameters import Parameters, Segment, pitch_dcm
 
@@ -73,9 +74,10 @@ def named_values(parameters: Parameters, rider_spec=None) -> dict[str, float]:
         raise InputError(f"the {parameters.profile} profile has no pedalling legs; use the "
                          "default profile")
     if rider_spec is not None:
-        joints = [*joint_classes(rider_spec), *leg_classes(rider_spec)]
+        joints = joint_declarations(rider_spec)
     else:
-        joints = [(PLACES[place], cls) for place, _, cls in registered_joints()]
+        joints = [(PLACES[place], joint_declaration(place, kind)) for place in PLACES
+                  for kind in joint_kinds(place)]
     for name, cls in joints:
         values.update(cls.parameter_values(rider, name))
     if pedalling:

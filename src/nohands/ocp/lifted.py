@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nohands.components import PLACES, joint_class, joint_kinds
+from nohands.components import PLACES, joint_declaration, joint_kinds
 from nohands.config import RiderSpec
 from nohands.errors import InputError
 
@@ -45,7 +45,7 @@ CACHE_SIZE = 32  # nested optima kept per process
 
 
 def _dof_names(place: str, kind: str) -> frozenset[str]:
-    return frozenset(dof.name for dof in joint_class(place, kind).dofs)
+    return frozenset(dof.name for dof in joint_declaration(place, kind).dofs)
 
 
 def special_case(place: str, kind: str) -> str | None:
@@ -68,7 +68,7 @@ def nested_model(rider: RiderSpec) -> RiderSpec | None:
         simpler = special_case(place, kind)
         if simpler is None:
             continue
-        target = plain if joint_class(place, simpler).dofs else welded
+        target = plain if joint_declaration(place, simpler).dofs else welded
         target.append(dataclasses.replace(rider, **{place: simpler}))
     return next((layout for layout in plain + welded if layout.actuated), None)
 
