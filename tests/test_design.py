@@ -14,7 +14,6 @@ from nohands.errors import InputError
 from nohands.model.values import named_values
 from nohands.parameters import (
     DESIGN_PARAMETERS,
-    _load,
     check_overrides,
     load_parameters,
     parse_override,
@@ -60,11 +59,7 @@ def test_trail_raises_the_benchmark_weave_speed(data_path):
 
 
 def test_override_to_the_same_value_is_identical(data_path):
-    """Overriding a number with its own value changes no number of the model (the data set
-    is loaded afresh for both: yeadon's first load in a process can differ in the last bit)."""
-    _load.cache_clear()
-    load_parameters()
-    _load.cache_clear()
+    """Overriding a number with its own value changes no number of the model."""
     fresh = load_parameters()
     bicycle = fresh.bicycle_benchmark
     same = {"c": bicycle["c"], "lam": bicycle["lam"], "mB": bicycle["mB"],

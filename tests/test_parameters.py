@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nohands.config import parse_model
+from nohands.config import RiderSpec, parse_model
 from nohands.errors import InputError
 from nohands.parameters import load_parameters, pitch_dcm
 
@@ -217,3 +217,40 @@ def test_moore_parameters_as_dtk(profile, data_path):
         ours, theirs = benchmark_to_moore(bench), dtk_moore(bench)
         assert ours == {key: theirs[key] for key in ours}
 
+
+def test_every_load_is_a_first_load(data_path):
+    """yeadon scales its class' densities in place to each human's mass; reset to yeadon's
+    own before every human, a load after other humans is the first load to the last bit."""
+    from nohands.parameters import _computed
+
+    spec = parse_model("single-pin")
+    first = _computed("Browser", "Jason", "thesis-2025", spec, data_path, ())
+    _computed("Browser", "Jason", "default", RiderSpec(), data_path, ())
+    _jason_on_browser()  # a human built without the reset
+    assert _computed("Browser", "Jason", "thesis-2025", spec, data_path, ()) == first
+
+
+def test_parameters_cache(tmp_path, monkeypatch, data_path):
+    """Parameters come from the disk cache, keyed by the data set's files: equal to computed
+    ones, computed again when a file of the rider changes."""
+    import shutil
+
+    from nohands import parameters
+
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path / "cache"))
+    data, entries = tmp_path / "data", tmp_path / "cache" / "parameters"
+    for folder in ("bicycles/Browser", "riders/Jason"):
+        shutil.copytree(data_path / folder, data / folder)
+    parameters._load.cache_clear()
+    computed = load_parameters(data_dir=data)
+    assert len(list(entries.glob("*.pkl"))) == 1
+    parameters._load.cache_clear()
+    with monkeypatch.context() as patched:
+        patched.setattr(parameters, "_computed", None)  # a cache hit computes nothing
+        assert load_parameters(data_dir=data) == computed
+    measured = data / "riders/Jason/RawData/JasonYeadonMeas.txt"
+    measured.write_text("# edited\n" + measured.read_text())
+    parameters._load.cache_clear()
+    load_parameters(data_dir=data)
+    assert len(list(entries.glob("*.pkl"))) == 2
+    parameters._load.cache_clear()

@@ -7,7 +7,8 @@ whole new one, and a failed write leaves no temporary behind). Cache entries are
 a full disk) is rebuilt instead of loaded (a truncated shared library crashes the process
 that loads it). A cache entry is checked, built and sealed inside ``locked``, so that
 processes sharing the cache (sweep workers, parallel tests) neither build one entry twice
-nor remove an entry another process is still sealing.
+nor remove an entry another process is still sealing. ``cached_pickle`` does all of it for an
+entry that is one pickled object.
 """
 from __future__ import annotations
 
@@ -15,12 +16,14 @@ import fcntl
 import hashlib
 import json
 import os
+import pickle
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_write", "content_key", "is_sealed", "locked", "seal", "source_digest"]
+__all__ = ["atomic_write", "cached_pickle", "content_key", "is_sealed", "locked", "seal",
+           "source_digest"]
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:
@@ -101,3 +104,20 @@ def locked(path: str | Path, wait: bool = True) -> Iterator[bool]:
             yield True
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def cached_pickle(path: str | Path, build: Callable[[], object]) -> object:
+    """The object pickled in the cache entry ``path``, or ``build()``'s, stored there (sealed)
+    and returned through the same pickle round trip, so a fresh and a cached object are
+    alike; an entry that cannot be unpickled is rebuilt."""
+    path = Path(path)
+    with locked(path):
+        if is_sealed(path):
+            try:
+                return pickle.loads(path.read_bytes())
+            except Exception:  # any unreadable entry is rebuilt
+                path.unlink(missing_ok=True)
+        data = pickle.dumps(build(), protocol=pickle.HIGHEST_PROTOCOL)
+        atomic_write(path, data)
+        seal(path)
+    return pickle.loads(data)

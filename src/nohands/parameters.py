@@ -43,16 +43,19 @@ import io
 import math
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 
+from nohands import yeadon_fixes
 from nohands.config import PROFILES, RiderSpec
-from nohands.data import require_data
+from nohands.data import cache_dir, require_data
 from nohands.errors import InputError
-from nohands.yeadon_fixes import piece_properties
+from nohands.files import cached_pickle, content_key, source_digest
+from nohands.yeadon_fixes import own_densities, piece_properties
 
 __all__ = ["CRANK_LENGTH", "DESIGN_PARAMETERS", "GEAR_RATIO", "DesignParameter", "Leg", "Legs",
            "Parameters", "RiderParameters", "Segment",
@@ -73,6 +76,8 @@ JOINT_DAMPING = 10.0  # N m s/rad (thesis App. B)
 GRAVITY = 9.81
 CRANK_LENGTH = 0.17  # m, a common crank length (the data set has no drivetrain numbers)
 GEAR_RATIO = 44 / 16  # rear-wheel turns per crank turn: a 44-tooth ring, a 16-tooth sprocket
+CACHE_FORMAT = 1  # of the parameters' disk cache (``_load``)
+LIBRARIES = ("bicycleparameters", "yeadon", "DynamicistToolKit", "numpy", "scipy")  # in its key
 
 
 @dataclass(frozen=True)
@@ -396,7 +401,8 @@ def load_parameters(bicycle: str = "Browser", rider: str | None = "Jason",
     ``rider_spec`` matters only for ``thesis-2025``, whose effective posture and damping
     depend on the joint layout. ``overrides`` (name -> SI number, ``DESIGN_PARAMETERS``)
     change the bicycle before the rider is seated and the rider's segment masses (docs/
-    guide.md, "Design studies"). Results are cached per argument set.
+    guide.md, "Design studies"). Results are cached per argument set, in the process and on
+    disk (``_load``).
     """
     if profile not in PROFILES:
         raise InputError(f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
@@ -409,6 +415,22 @@ def load_parameters(bicycle: str = "Browser", rider: str | None = "Jason",
 @lru_cache(maxsize=32)
 def _load(bicycle: str, rider: str | None, profile: str, spec: RiderSpec,
           path: Path, overrides: tuple[tuple[str, float], ...] = ()) -> Parameters:
+    """The parameters from the disk cache, computed on a miss (bicycleparameters and yeadon
+    load in seconds). The key covers the arguments, the data set's files of the bicycle and
+    rider, this module's and ``nohands.yeadon_fixes``' source and the libraries' versions."""
+    folders = [path / "bicycles" / bicycle, *([path / "riders" / rider] if rider else [])]
+    files = sorted(f for folder in folders for f in folder.rglob("*") if f.is_file())
+    key = content_key({
+        "format": CACHE_FORMAT, "inputs": [bicycle, rider, profile, asdict(spec), overrides],
+        "data": [[str(f.relative_to(path)) for f in files], source_digest(*files)],
+        "source": source_digest(__file__, yeadon_fixes.__file__),
+        "versions": {name: version(name) for name in LIBRARIES}})
+    return cached_pickle(cache_dir("parameters") / f"{key}.pkl", lambda: _computed(
+        bicycle, rider, profile, spec, path, overrides))
+
+
+def _computed(bicycle: str, rider: str | None, profile: str, spec: RiderSpec,
+              path: Path, overrides: tuple[tuple[str, float], ...]) -> Parameters:
     bike = _bicycle(bicycle, path)
     from bicycleparameters.io import remove_uncertainties
 
@@ -533,6 +555,7 @@ def _add_rider(bike, bicycle: str, rider: str, path: Path):
                          f"{', '.join(configured) or 'none'}")
     if "Measured" not in bike.parameters:
         raise InputError(f"bicycle {bicycle!r} has no raw measurements to seat a rider on")
+    own_densities()
     with _quiet():
         bike.add_rider(rider, reCalc=True)
     return bike.human

@@ -17,16 +17,45 @@ so a circle, a cone or a swapped pair needs no special case. The semi-ellipsoid 
 the head, s7) is yeadon's formula, restated. Positions and orientations stay yeadon's: a
 solid's stadium 0 is at its ``pos`` and stadium 1 a height ``h`` along the segment's z axis
 (also for the arms and legs, which yeadon builds downward).
+
+yeadon also scales a human to its measured mass by scaling the ``Human`` class' densities in
+place, so every later human of a process starts from the earlier one's densities and its
+numbers differ in the last bit from the same human built first; ``own_densities`` gives the
+class yeadon's own densities back before a human is built, so every load is a process' first.
 """
 from __future__ import annotations
 
+import copy
+import importlib.util
+from functools import lru_cache
+
 import numpy as np
 
-__all__ = ["piece_properties", "solid_properties", "stadium_section"]
+__all__ = ["own_densities", "piece_properties", "solid_properties", "stadium_section"]
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(4)  # exact up to degree 7
 _ZETA = 0.5 * (_NODES + 1.0)  # fraction of the height, on [0, 1]
 _WEIGHT = 0.5 * _WEIGHTS
+
+
+def own_densities() -> None:
+    """Reset ``yeadon.Human``'s segmental densities to yeadon's own (call before building a
+    human; module docstring)."""
+    from yeadon.human import Human
+
+    Human.segmental_densities = copy.deepcopy(_yeadon_densities())
+
+
+@lru_cache(maxsize=1)
+def _yeadon_densities() -> dict:
+    """The densities as yeadon's source defines them: those of a fresh copy of
+    ``yeadon.human`` (the loaded class' may be scaled by any earlier human of the process)."""
+    from yeadon import human
+
+    spec = importlib.util.spec_from_file_location(human.__name__, human.__file__)
+    fresh = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fresh)
+    return fresh.Human.segmental_densities
 
 
 def stadium_section(radius, half_flat):
