@@ -3,11 +3,16 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
+import pickle
+import subprocess
+import sys
 import time
 
 import numpy as np
 import pytest
 
+from nohands.analysis.configuration import Constraints, velocity_constraints
 from nohands.analysis.simulate import Simulator, constant_values, numpy_equations
 from nohands.analysis.stability import Linearization
 from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
@@ -203,6 +208,8 @@ def test_model_cache(tmp_path, monkeypatch, data_path):
     start = time.perf_counter()
     second = build_model(spec)
     assert second.from_cache and time.perf_counter() - start < 2.0
+    assert "_equations" in vars(second)  # the equations stay pickled until used
+    assert pickle.loads(pickle.dumps(second)).eom == first.eom
     assert second.eom == first.eom and second.state_names == first.state_names
     (entry,) = (tmp_path / "models").glob("*.pkl")
     entry.write_bytes(b"not a pickle")
@@ -237,3 +244,54 @@ def test_lateral_force_acts_where_the_task_says(data_path):
     assert 0 < roll["saddle"] < roll["upper_torso"] < roll["head"]
     with pytest.raises(InputError, match="needs a rider"):
         build_model(ModelSpec(rider=None, lateral_force=LateralForceSpec("head")), cache=False)
+
+
+@pytest.mark.parametrize("name", ["single-combi", "triple-pin"])
+def test_cached_constraints_are_lambdify_s(models, name, data_path):
+    """The constraints' cached code gives, bit for bit, what SymPy's lambdify gives."""
+    model = models(name)
+    constraints = Constraints(model, model.values(load_parameters()))
+    hol = constraints.lambdify(model.holonomic)
+    vel = constraints.lambdify(velocity_constraints(model))
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q, u, ud = rng.normal(size=(3, constraints.n))
+        assert np.array_equal(constraints.hol(q, u, ud), hol(q, u, ud))
+        assert np.array_equal(constraints.vel(q, u, ud), vel(q, u, ud))
+        q = q + 1j * rng.normal(size=constraints.n)  # the complex steps
+        assert np.array_equal(constraints.hol(q, u, ud), hol(q, u, ud))
+
+
+WARM = """
+import json, sys
+from nohands.analysis.configuration import Constraints
+from nohands.cli import build_parser
+from nohands.model import build_model
+from nohands.parameters import load_parameters
+from nohands.spec import run_spec
+
+build_parser()
+spec = run_spec(model="single-pin", task="lane-switch", profile="thesis-2025",
+                duration=7.8)
+model = build_model(spec.model)
+parameters = load_parameters(profile="thesis-2025", rider_spec=spec.model.rider)
+Constraints(model, model.values(parameters)).upright_coordinates(0.4)
+heavy = ("symbrim", "bicycleparameters", "yeadon", "dtk", "matplotlib", "scipy.interpolate",
+         "opty")
+print(json.dumps({"imported": [name for name in heavy if name in sys.modules],
+                  "equations": "_equations" not in vars(model)}))
+"""
+
+
+def test_warm_path_loads_no_heavy_module(models, data_path):
+    """From a warm cache, checking a run, its parameters, model and constraints import none of
+    the libraries that only build models or parameters, or draw (seconds of a solve's
+    start: benchmarks/first_run.md), and leave the equations pickled."""
+    spec = ModelSpec(rider=parse_model("single-pin"))
+    model = models("single-pin")
+    parameters = load_parameters(profile="thesis-2025", rider_spec=spec.rider)
+    Constraints(model, model.values(parameters))  # the entries the warm path reads
+    done = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads(done.stdout.splitlines()[-1]) == {"imported": [], "equations": False}

@@ -7,11 +7,12 @@ whole new one, and a failed write leaves no temporary behind). Cache entries are
 a full disk) is rebuilt instead of loaded (a truncated shared library crashes the process
 that loads it). A cache entry is checked, built and sealed inside ``locked``, so that
 processes sharing the cache (sweep workers, parallel tests) neither build one entry twice
-nor remove an entry another process is still sealing. ``cached_pickle`` does all of it for an
-entry that is one pickled object.
+nor remove an entry another process is still sealing. ``cached_pickle`` and ``cached_code``
+do all of it for an entry that is one pickled object or one generated Python source.
 """
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import json
@@ -21,9 +22,10 @@ import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from types import CodeType
 
-__all__ = ["atomic_write", "cached_pickle", "content_key", "is_sealed", "locked", "seal",
-           "source_digest"]
+__all__ = ["atomic_write", "cached_code", "cached_pickle", "content_key", "is_sealed", "locked",
+           "seal", "source_digest"]
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:
@@ -121,3 +123,17 @@ def cached_pickle(path: str | Path, build: Callable[[], object]) -> object:
         atomic_write(path, data)
         seal(path)
     return pickle.loads(data)
+
+
+def cached_code(path: str | Path, generate: Callable[[], str]) -> CodeType:
+    """The Python source in the cache entry ``path``, compiled, or ``generate()``'s, stored
+    there (sealed); an entry that does not compile is generated again."""
+    path = Path(path)
+    with locked(path):
+        if is_sealed(path):
+            with contextlib.suppress(OSError, SyntaxError, ValueError):
+                return compile(path.read_text(), str(path), "exec")
+        text = generate()
+        atomic_write(path, text)
+        seal(path)
+    return compile(text, str(path), "exec")

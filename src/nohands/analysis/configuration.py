@@ -4,14 +4,24 @@ Used for the linearisation's operating point and for the consistent initial stat
 optimal-control problem: the dependent coordinates (pitch, a CombiJoint's shift) solve the
 holonomic constraints, the dependent speeds the velocity constraints, which are linear in
 the speeds.
+
+The constraints' numeric functions are SymPy's ``lambdify`` of them with the numbers in; their
+code is cached on disk per model and numbers (``Constraints.functions``): generating it takes
+a third of a second, and the equations need not be loaded to run it.
 """
 from __future__ import annotations
+
+import inspect
+from importlib.metadata import version
 
 import numpy as np
 import sympy as sm
 from sympy.physics.mechanics import dynamicsymbols
 
+from nohands.data import cache_dir
 from nohands.errors import ComputationError
+from nohands.files import cached_code, content_key, source_digest
+from nohands.model.build import model_cache_key
 
 __all__ = ["Constraints", "complex_jacobian", "plain_symbols"]
 
@@ -62,8 +72,7 @@ class Constraints:
         self.rename = rename
         self.numeric = {s: sm.Float(v) for s, v in values.items()}
         self.zero = {s: 0 for s in (*model.inputs.values(), *model.known.values())}
-        self.hol = self.lambdify(model.holonomic)
-        self.vel = self.lambdify(velocity_constraints(model))
+        self.hol, self.vel = self.functions(values)
         names, speeds = list(model.coordinates), list(model.speeds)
         self.n = len(names)
         self.q_dep = [names.index(n) for n in model.dependent_coordinates]
@@ -76,11 +85,31 @@ class Constraints:
         self.guess = np.array([guesses.get(name, 0.0) for name in names])
         self.radius = next(v for s, v in values.items() if s.name == "rear_wheel_r")
 
-    def lambdify(self, matrix):
+    def lambdify(self, matrix, modules=None):
         """Numeric function of (q, u, ud) of a matrix of the model's expressions."""
         expr = sm.ImmutableMatrix(matrix).xreplace(self.zero).xreplace(self.numeric).xreplace(
             self.rename)
-        return sm.lambdify(self.args, expr, cse=True)
+        return sm.lambdify(self.args, expr, modules=modules, cse=True)
+
+    def functions(self, values: dict) -> tuple:
+        """``hol`` and ``vel``, compiled from their source cached per model and ``values``
+        (generated on a miss: ``lambdify`` with NumPy's functions, which for these equations
+        prints what its default, SciPy's and NumPy's, prints)."""
+        key = content_key({
+            "model": model_cache_key(self.model.spec), "source": source_digest(__file__),
+            "values": sorted((s.name, v) for s, v in values.items()),
+            "versions": {name: version(name) for name in ("sympy", "numpy")}})
+        namespace = {**vars(np), "numpy": np}
+        exec(cached_code(cache_dir("constraints") / f"{key}.py", self._generated), namespace)
+        return namespace["hol"], namespace["vel"]
+
+    def _generated(self) -> str:
+        """Python source of ``hol`` and ``vel``, functions of (q, u, u')."""
+        return "\n\n".join(
+            inspect.getsource(self.lambdify(matrix, "numpy")).replace(
+                "def _lambdifygenerated(", f"def {name}(", 1)
+            for name, matrix in (("hol", self.model.holonomic),
+                                 ("vel", velocity_constraints(self.model))))
 
     def upright_coordinates(self, pitch_guess: float) -> np.ndarray:
         """Coordinates of the upright configuration (dependent ones solved)."""

@@ -9,7 +9,6 @@ same equations as generated NumPy source (cached on disk), which takes complex n
 """
 from __future__ import annotations
 
-import contextlib
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,7 +21,7 @@ from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
-from nohands.files import atomic_write, content_key, is_sealed, locked, seal
+from nohands.files import cached_code, content_key
 from nohands.model.build import model_cache_key
 from nohands.sympy_casadi import to_casadi
 
@@ -244,12 +243,4 @@ def _code(model):
     entry is generated again)."""
     key = content_key({"model": model_cache_key(model.spec), "sympy": version("sympy"),
                        "generator": inspect.getsource(_generated)})
-    path = cache_dir("simulator") / f"{key}.py"
-    with locked(path):
-        if is_sealed(path):
-            with contextlib.suppress(OSError, SyntaxError, ValueError):
-                return compile(path.read_text(), str(path), "exec")
-        text = _generated(model)
-        atomic_write(path, text)
-        seal(path)
-    return compile(text, str(path), "exec")
+    return cached_code(cache_dir("simulator") / f"{key}.py", lambda: _generated(model))

@@ -12,7 +12,9 @@ made from the components' own declarations; ``Model.constant_table`` describes t
 
 Built models are cached on disk by a content hash of the spec, the library versions and the
 source of this package's model modules and of every module defining a registered component
-(so a joint registered at run time gets its own entries); a corrupted entry is rebuilt.
+(so a joint registered at run time gets its own entries); a corrupted entry is rebuilt. A
+model's equations stay pickled until first used (``EQUATIONS``): a solve from cached code
+needs its names and tables alone, and unpickling the equations takes a third of a second.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ from nohands.files import atomic_write, content_key, is_sealed, locked, seal, so
 __all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
 CACHE_FORMAT = 2
+EQUATIONS = ("kinematical", "dynamical", "holonomic", "nonholonomic")  # unpickled when used
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +59,22 @@ class Model:
     from_cache: bool = field(default=False, compare=False)
     variables: tuple[Variable, ...] = ()
     constant_table: tuple[Constant, ...] = ()
+
+    def __getstate__(self) -> dict:
+        """The fields, the equations pickled on their own (``__getattr__`` unpickles them)."""
+        state = dict(self.__dict__)
+        if "_equations" not in state:  # else still pickled
+            state["_equations"] = pickle.dumps(tuple(state.pop(name) for name in EQUATIONS),
+                                               protocol=pickle.HIGHEST_PROTOCOL)
+        return state
+
+    def __getattr__(self, name: str):
+        """The equations, unpickled on first use."""
+        if name in EQUATIONS and "_equations" in self.__dict__:
+            self.__dict__.update(zip(EQUATIONS, pickle.loads(self.__dict__.pop("_equations")),
+                                     strict=True))
+            return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def variable(self, name: str) -> Variable:
         """The variable called ``name``."""
