@@ -54,8 +54,8 @@ def run(arguments: list[str], cache: Path, out: Path) -> dict:
 def wait_for_optimised(cache: Path) -> float:
     """Seconds until the background build has sealed the optimised library."""
     start = time.perf_counter()
-    while not list((cache / "casadi").glob("*.optimised.so.sha256")):
-        if list((cache / "casadi").glob("*.optimised.so.failed")):
+    while not list((cache / "casadi").glob("*.optimised.*.so.sha256")):
+        if list((cache / "casadi").glob("*.optimised.*.so.failed")):
             raise SystemExit("the optimised build failed")
         if time.perf_counter() - start > TIMEOUT_S:
             raise SystemExit("the optimised build did not finish")
