@@ -211,11 +211,11 @@ def _plain(nlp, problem):
 
     def constraints(free):
         res = f.residual.map(nlp.intervals)(free[columns], *args).full()
-        return np.concatenate([res.ravel(), nlp._instance @ free - nlp._values])
+        return np.concatenate([res.ravel(), nlp._instance.residual(free)])
 
     def jacobian(free):
         jac = f.jacobian.map(nlp.intervals)(free[columns], *args).full()
-        return np.concatenate([jac.ravel(), nlp._instance.data])
+        return np.concatenate([jac.ravel(), nlp._instance.coefficients])
 
     def hessian(free, lagrange, obj_factor):
         lam = lagrange[:nlp.n_eq * nlp.intervals].reshape(nlp.n_eq, -1)

@@ -276,17 +276,27 @@ spec = run_spec(model="single-pin", task="lane-switch", profile="thesis-2025",
 model = build_model(spec.model)
 parameters = load_parameters(profile="thesis-2025", rider_spec=spec.model.rider)
 Constraints(model, model.values(parameters)).upright_coordinates(0.4)
+import nohands.ocp.exact, nohands.ocp.problem
+from nohands.ocp.ipopt import require_ipopt
+require_ipopt()
 heavy = ("symbrim", "bicycleparameters", "yeadon", "dtk", "matplotlib", "scipy.interpolate",
-         "opty")
-print(json.dumps({"imported": [name for name in heavy if name in sys.modules],
-                  "equations": "_equations" not in vars(model)}))
+         "opty", "sympy.physics", "scipy.optimize", "scipy.sparse")
+imported = [name for name in heavy if name in sys.modules]
+import cyipopt, ipopt_wrapper  # cyipopt itself, loaded after its wrapper: the same objects
+from cyipopt import exceptions
+same = (cyipopt.Problem is ipopt_wrapper.Problem
+        and cyipopt.CyIpoptEvaluationError is exceptions.CyIpoptEvaluationError
+        and nohands.ocp.exact.ExactNLP.__mro__[1] is cyipopt.Problem)
+print(json.dumps({"imported": imported, "equations": "_equations" not in vars(model),
+                  "cyipopt": same}))
 """
 
 
 def test_warm_path_loads_no_heavy_module(models, data_path):
-    """From a warm cache, checking a run, its parameters, model and constraints import none of
-    the libraries that only build models or parameters, or draw (seconds of a solve's
-    start: benchmarks/first_run.md), and leave the equations pickled."""
+    """From a warm cache, checking a run, its parameters, model and constraints and loading
+    IPOPT import none of the libraries that only build models or parameters, draw, or serve
+    cyipopt's SciPy interface (seconds of a solve's start: benchmarks/first_run.md), and
+    leave the equations pickled; a later ``import cyipopt`` gives the same objects."""
     spec = ModelSpec(rider=parse_model("single-pin"))
     model = models("single-pin")
     parameters = load_parameters(profile="thesis-2025", rider_spec=spec.rider)
@@ -294,4 +304,5 @@ def test_warm_path_loads_no_heavy_module(models, data_path):
     done = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert json.loads(done.stdout.splitlines()[-1]) == {"imported": [], "equations": False}
+    assert json.loads(done.stdout.splitlines()[-1]) == {"imported": [], "equations": False,
+                                                          "cyipopt": True}

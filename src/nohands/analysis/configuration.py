@@ -16,12 +16,11 @@ from importlib.metadata import version
 
 import numpy as np
 import sympy as sm
-from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
 from nohands.files import cached_code, content_key, source_digest
-from nohands.model.build import model_cache_key
+from nohands.model.build import TIME, model_cache_key
 
 __all__ = ["Constraints", "complex_jacobian", "plain_symbols"]
 
@@ -43,7 +42,7 @@ def complex_jacobian(func, args: list[np.ndarray], which: int) -> np.ndarray:
 def plain_symbols(model):
     """Plain symbols for coordinates, speeds and speed derivatives, and the substitution
     from the model's functions of time (with q' replaced by u) to them."""
-    t = dynamicsymbols._t
+    t = TIME
     q, u = list(model.coordinates.values()), list(model.speeds.values())
     n = len(q)
     qs, us, uds = (sm.symbols(f"{prefix}:{n}") for prefix in ("q", "u", "ud"))
@@ -56,7 +55,7 @@ def plain_symbols(model):
 def velocity_constraints(model) -> sm.Matrix:
     """Non-holonomic constraints and the holonomic constraints' time derivatives, in the
     speeds."""
-    t = dynamicsymbols._t
+    t = TIME
     qdot = {qi.diff(t): ui for qi, ui in zip(model.coordinates.values(),
                                              model.speeds.values(), strict=True)}
     return sm.Matrix.vstack(model.nonholonomic, model.holonomic.diff(t).xreplace(qdot))

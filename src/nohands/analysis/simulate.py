@@ -17,12 +17,11 @@ from importlib.metadata import version
 import numpy as np
 import sympy as sm
 from scipy.integrate import solve_ivp
-from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.data import cache_dir
 from nohands.errors import ComputationError
 from nohands.files import cached_code, content_key
-from nohands.model.build import model_cache_key
+from nohands.model.build import TIME, model_cache_key
 from nohands.sympy_casadi import to_casadi
 
 __all__ = ["CasadiEquations", "Simulation", "Simulator", "casadi_equations",
@@ -181,7 +180,7 @@ def numpy_equations(model) -> dict[str, Callable]:
 def _generated(model) -> str:
     """Python source of ``dyn``, ``vel`` and ``acc``: Kane's equations, the velocity
     constraints and their time derivative, as functions of (q, u, u', r, p)."""
-    t = dynamicsymbols._t
+    t = TIME
     q, u = list(model.coordinates.values()), list(model.speeds.values())
     n = len(q)
     qs, us, uds = (sm.symbols(f"{p}:{n}") for p in ("q", "u", "ud"))
@@ -226,7 +225,7 @@ def casadi_equations(model) -> CasadiEquations:
     """The model's equations in CasADi (``CasadiEquations``)."""
     import casadi as ca
 
-    t = dynamicsymbols._t
+    t = TIME
     n = len(model.coordinates)
     q, u, ud = (ca.SX.sym(name, n) for name in ("q", "u", "ud"))
     extra, constants = [*model.inputs.values(), *model.known.values()], _constants(model)

@@ -26,7 +26,6 @@ from importlib.metadata import version
 from pathlib import Path
 
 import sympy as sm
-from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.components import Constant, Variable, joint_sources
 from nohands.config import ModelSpec
@@ -36,6 +35,9 @@ from nohands.files import atomic_write, content_key, is_sealed, locked, seal, so
 __all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
 CACHE_FORMAT = 2
+# sympy.physics.mechanics' time symbol (dynamicsymbols._t, the same object), named here so
+# that a solve from the cache does not import sympy.physics (0.4 s)
+TIME = sm.Symbol("t")
 EQUATIONS = ("kinematical", "dynamical", "holonomic", "nonholonomic")  # unpickled when used
 
 
@@ -181,7 +183,7 @@ def _build(spec: ModelSpec) -> Model:
     # triangular): solved block by block it builds in about half the time (docs/models.md)
     pedalling = spec.rider is not None and spec.rider.legs == "pedalling"
     dynamical = system.form_eoms(constraint_solver=block_cramer if pedalling else "CRAMER")
-    t = dynamicsymbols._t
+    t = TIME
     qdot_to_u = {q.diff(t): u for q, u in zip(parts.q, parts.u, strict=True)}
     return Model(
         spec=spec,
@@ -241,4 +243,4 @@ def _constant_table(root, dynamical, system, parts) -> tuple[Constant, ...]:
 def _constants(system, dynamical, inputs, known) -> set[sm.Symbol]:
     exprs = [dynamical, system.holonomic_constraints, system.nonholonomic_constraints]
     found = set().union(*(sm.ImmutableMatrix(e).free_symbols for e in exprs))
-    return found - {dynamicsymbols._t}
+    return found - {TIME}

@@ -20,16 +20,15 @@ from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
-import cyipopt
 import numpy as np
-from sympy.physics.mechanics import dynamicsymbols
 
 from nohands import sympy_casadi
 from nohands.data import cache_dir
 from nohands.files import content_key, is_sealed, locked, seal
-from nohands.model.build import model_cache_key
+from nohands.model.build import TIME, model_cache_key
 from nohands.native import library_for, threads
 from nohands.ocp.buffers import NativeMap
+from nohands.ocp.ipopt import cyipopt_wrapper
 from nohands.sympy_casadi import to_casadi
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
@@ -62,7 +61,7 @@ def _casadi_functions(model, method: str):
     (translated node by node, then CasADi's common-subexpression elimination)."""
     import casadi as ca
 
-    t = dynamicsymbols._t
+    t = TIME
     n, m, nk = len(model.states), len(model.inputs), len(model.known)
     constants = sorted(model.constants, key=lambda s: s.name)
     cur, prev = ca.SX.sym("x", n), ca.SX.sym("xp", n)
@@ -150,7 +149,7 @@ def _generate(model, method: str, sources: list[Path], patterns: Path) -> None:
     seal(*sources, patterns)
 
 
-class ExactNLP(cyipopt.Problem):
+class ExactNLP(cyipopt_wrapper().Problem):
     """The collocation NLP of a ``CollocationProblem`` with exact derivatives.
 
     Free vector as opty's: states (state-major, node-minor), then the inputs in model order,
@@ -189,8 +188,7 @@ class ExactNLP(cyipopt.Problem):
                       shared=(2, 3), threads=self.threads)
             for f, extra in ((functions.residual, ()), (functions.jacobian, ()),
                              (functions.hessian, (self._lam,))))
-        rows, self._values = problem.linear_instance_constraints()
-        self._instance = rows.tocoo()
+        self._instance = problem.linear_instance_constraints()
         self._split = problem.split_columns()  # (positive, negative, input, rate) x (s, N)
         self._dynamics = self.n_eq * self.intervals
         self._splits = self._split[0].size
@@ -198,7 +196,7 @@ class ExactNLP(cyipopt.Problem):
         self._hess_structure, self._hess_slots = self._hessian_structure(functions)
         self._contributions = np.empty(len(self._hess_slots))
         self.lower_bound, self.upper_bound = problem.bound_arrays()
-        m_con = self._dynamics + self._splits + len(self._values)
+        m_con = self._dynamics + self._splits + len(self._instance.values)
         super().__init__(n=self.num_free, m=m_con, lb=self.lower_bound,
                          ub=self.upper_bound, cl=np.zeros(m_con), cu=np.zeros(m_con))
 
@@ -209,8 +207,8 @@ class ExactNLP(cyipopt.Problem):
         cols = self._columns[f.jac_cols].ravel()
         split_rows = self._dynamics + np.tile(np.arange(self._splits), 4)
         offset = self._dynamics + self._splits
-        return (np.concatenate([rows, split_rows, self._instance.row + offset]).astype(np.int64),
-                np.concatenate([cols, self._split.ravel(), self._instance.col]).astype(np.int64))
+        return (np.concatenate([rows, split_rows, self._instance.rows + offset]).astype(np.int64),
+                np.concatenate([cols, self._split.ravel(), self._instance.cols]).astype(np.int64))
 
     def _hessian_structure(self, f: IntervalFunctions):
         """Unique lower-triangle entries of the Lagrangian's Hessian, and for each
@@ -245,23 +243,23 @@ class ExactNLP(cyipopt.Problem):
         self._at(free)
         free = np.asarray(free, dtype=float)
         split = self._dynamics + self._splits
-        values = np.empty(split + len(self._values))
+        values = np.empty(split + len(self._instance.values))
         values[:self._dynamics].reshape(self.n_eq, -1)[...] = self._residual()[0].T
         positive, negative, torque, rate = (free[c].ravel() for c in self._split)
         values[self._dynamics:split] = positive - negative - torque * rate
-        values[split:] = self._instance @ free - self._values
+        values[split:] = self._instance.residual(free)
         return values
 
     def jacobian(self, free):
         self._at(free)
         local = self._jacobian()[0]
         free, split = np.asarray(free, dtype=float), local.size + 4 * self._splits
-        values = np.empty(split + len(self._instance.data))
+        values = np.empty(split + len(self._instance.coefficients))
         values[:local.size].reshape(-1, self.intervals)[...] = local.T
         torque, rate = (free[c].ravel() for c in self._split[2:])
         values[local.size:split] = np.concatenate([np.ones(self._splits),
                                                    -np.ones(self._splits), -rate, -torque])
-        values[split:] = self._instance.data
+        values[split:] = self._instance.coefficients
         return values
 
     def hessian(self, free, lagrange, obj_factor):

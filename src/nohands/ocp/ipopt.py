@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import os
 import sys
 from functools import lru_cache
@@ -10,9 +11,29 @@ import numpy as np
 
 from nohands.errors import InputError, NohandsError
 
-__all__ = ["MIN_VERSION", "checked_options", "require_ipopt"]
+__all__ = ["MIN_VERSION", "checked_options", "cyipopt_wrapper", "require_ipopt"]
 
 MIN_VERSION = (3, 14)
+
+
+def cyipopt_wrapper():
+    """cyipopt's compiled wrapper (``Problem``, ``IPOPT_VERSION``: the objects ``cyipopt``
+    exports), loaded without cyipopt's SciPy interface, whose ``scipy.optimize`` import is
+    0.4 s of a warm solve. cyipopt-wheels installs the wrapper as the top-level module
+    ``ipopt_wrapper``; it imports only ``cyipopt.exceptions``, which is loaded here by itself
+    (a later ``import cyipopt`` reuses both)."""
+    if "cyipopt" not in sys.modules and "cyipopt.exceptions" not in sys.modules:
+        package = importlib.util.find_spec("cyipopt")
+        if package is None or package.origin is None:
+            raise ImportError("No module named 'cyipopt'")
+        spec = importlib.util.spec_from_file_location(
+            "cyipopt.exceptions", os.path.join(os.path.dirname(package.origin), "exceptions.py"))
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["cyipopt.exceptions"] = module
+        spec.loader.exec_module(module)
+    import ipopt_wrapper
+
+    return ipopt_wrapper
 
 
 class _Square:
@@ -40,9 +61,7 @@ def _silent_stdout():
 def checked_options(options) -> tuple[tuple[str, object], ...]:
     """IPOPT options with integer values turned into reals where IPOPT wants a real; an
     InputError names any option IPOPT rejects."""
-    import cyipopt
-
-    problem = cyipopt.Problem(n=1, m=0, problem_obj=_Square(), lb=[-1.0], ub=[1.0])
+    problem = cyipopt_wrapper().Problem(n=1, m=0, problem_obj=_Square(), lb=[-1.0], ub=[1.0])
     accepted = []
     with _silent_stdout():
         for key, value in options:
@@ -64,7 +83,7 @@ def checked_options(options) -> tuple[tuple[str, object], ...]:
 def require_ipopt() -> tuple[int, ...]:
     """IPOPT's version after solving a one-variable problem; a NohandsError if that fails."""
     try:
-        import cyipopt
+        cyipopt = cyipopt_wrapper()
     except ImportError as exc:
         raise NohandsError(f"cyipopt is not importable ({exc}); run scripts/bootstrap") from None
     version = tuple(cyipopt.IPOPT_VERSION)

@@ -23,17 +23,17 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sm
-from scipy import sparse
 from sympy.core.function import AppliedUndef
-from sympy.physics.mechanics import dynamicsymbols
 
 from nohands.analysis.configuration import Constraints
 from nohands.config import SolverSpec, TaskSpec
 from nohands.data import cache_dir
 from nohands.errors import InputError
+from nohands.model.build import TIME
 from nohands.ocp.conventions import (
     CONVENTIONS,
     Conventions,
@@ -63,6 +63,23 @@ SPLIT_OPTIONS = (("hessian_approximation", "exact"), *KKT_OPTIONS)  # with power
 THESIS_IMPLIED = ("y_rate", "yaw_rate")  # by the velocity constraints, with backward Euler
 THESIS_INITIAL_ZERO = ("x", "y", "yaw", "roll", "rear_wheel", "steer", "front_wheel",
                        "y_rate", "yaw_rate", "roll_rate", "steer_rate")
+
+
+@dataclass(frozen=True)
+class LinearConstraints:
+    """Linear equality constraints on the free vector as triplets (one per row and column,
+    sorted by row): ``sum coefficients[k] * free[cols[k]]`` over a row's ``k`` equals its
+    ``values`` entry."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    coefficients: np.ndarray
+    values: np.ndarray
+
+    def residual(self, free: np.ndarray) -> np.ndarray:
+        """Each constraint's left side minus its value."""
+        return np.bincount(self.rows, self.coefficients * free[self.cols],
+                           minlength=len(self.values)) - self.values
 
 
 class CollocationProblem:
@@ -279,7 +296,7 @@ class CollocationProblem:
                      and v.owner != "bicycle")
 
     def _instance_constraints(self) -> tuple:
-        t = dynamicsymbols._t
+        t = TIME
         states = {**self.model.coordinates, **self.model.speeds}
         start = self.conventions.initial_node * self.interval
         cons = [states[n].replace(t, start) - v for n, v in self.initial_state().items()]
@@ -294,9 +311,8 @@ class CollocationProblem:
         cons += [states[n].replace(t, end) - v for n, v in self.final_state().items()]
         return tuple(cons)
 
-    def linear_instance_constraints(self) -> tuple[sparse.csr_matrix, np.ndarray]:
-        """The instance constraints as ``rows @ free = values`` (each is linear in values of
-        states at nodes)."""
+    def linear_instance_constraints(self) -> LinearConstraints:
+        """The instance constraints (each is linear in values of states at nodes)."""
         index = {s: i for i, s in enumerate(self.model.states)}
         entries, values = [], []
         for row, expression in enumerate(self._instance_constraints()):
@@ -305,13 +321,13 @@ class CollocationProblem:
             linear = expression.xreplace(dict(zip(atoms, dummies, strict=True)))
             for atom, dummy in zip(atoms, dummies, strict=True):
                 node = round(float(atom.args[0]) / self.interval)
-                column = index[atom.func(dynamicsymbols._t)] * self.nodes + node
+                column = index[atom.func(TIME)] * self.nodes + node
                 entries.append((row, column, float(linear.diff(dummy))))
             values.append(-float(linear.subs(dict.fromkeys(dummies, 0))))
-        rows, cols, coefficients = zip(*entries, strict=True)
-        shape = (len(values), self.nlp_size)
-        return (sparse.csr_matrix((coefficients, (rows, cols)), shape=shape),
-                np.array(values))
+        rows, cols, coefficients = (np.array(c) for c in zip(*entries, strict=True))
+        order = np.lexsort((cols, rows))
+        return LinearConstraints(rows[order], cols[order], coefficients[order],
+                                 np.array(values))
 
     @property
     def first_node(self) -> int:

@@ -410,11 +410,11 @@ def _compile_note(model, solver) -> str:
 
 
 def _versions() -> dict[str, str]:
-    import cyipopt
+    from nohands.ocp.ipopt import cyipopt_wrapper
 
     names = ("nohands", "sympy", "symbrim", "opty", "casadi", "cyipopt-wheels", "numpy", "scipy",
              "bicycleparameters", "yeadon")
     found = {name: version(name) for name in names}
-    found["ipopt"] = ".".join(map(str, cyipopt.IPOPT_VERSION))
+    found["ipopt"] = ".".join(map(str, cyipopt_wrapper().IPOPT_VERSION))
     found.update({name: os.environ.get(name, "") for name in BLAS_THREADS})
     return found
