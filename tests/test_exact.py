@@ -1,13 +1,19 @@
 """The exact-Hessian backend against the opty (limited-memory) backend: the same NLP
 (constraints and Jacobian at a random point), a Hessian that matches finite differences of
-the Lagrangian's gradient, and the same optimum on small problems."""
+the Lagrangian's gradient, and the same optimum on small problems.
+
+opty compiles its Cython modules here unoptimised (``quick_opty`` below: about a third of
+the CPU time of its -O3 build), into a folder of their own in the cache."""
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
 from scipy import sparse
 
 from nohands.config import ModelSpec, SolverSpec, parse_model
+from nohands.data import cache_dir
 from nohands.model import build_model
 from nohands.ocp import make_task
 from nohands.ocp.exact import interval_functions
@@ -16,6 +22,24 @@ from nohands.ocp.paths import LaneSwitch, Polyline, Sampled, Turn
 from nohands.ocp.problem import CONVENTIONS, CollocationProblem
 from nohands.parameters import load_parameters
 from nohands.units import kmh
+
+
+@pytest.fixture(scope="module", autouse=True)
+def quick_opty():
+    """opty's modules compiled at -O0 without debug information (CFLAGS come last on the
+    compiler's command line): a first Single-Pin problem takes ~30 s of CPU instead of
+    ~100 s, with the same code. They go to ``opty-quick/`` in the cache, not ``opty/``:
+    opty finds a cached module by its code alone, so a solve would otherwise take the
+    unoptimised one."""
+    import nohands.ocp.problem as problem_module
+
+    def folder(*parts: str):
+        return cache_dir(*(("opty-quick",) if parts == ("opty",) else parts))
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("CFLAGS", f"{os.environ.get('CFLAGS', '')} -O0 -g0".strip())
+        patch.setattr(problem_module, "cache_dir", folder)
+        yield
 
 
 def _problems(profile: str, method: str, nodes: int, task: str = "lane-switch",
