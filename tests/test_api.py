@@ -61,7 +61,7 @@ def test_stability_callable_twice(data_path):
         import nohands
         nohands.stability
         kind = type(nohands.stability).__name__
-        runs = [nohands.stability(speeds=[2.0, 6.0]) for _ in range(2)]
+        runs = [nohands.stability(rider=None, speeds=[2.0, 6.0]) for _ in range(2)]  # smallest
         import nohands.analysis.stability  # importing the submodule must not shadow it either
         after = type(nohands.stability).__name__
         print(json.dumps({"kind": kind, "after": after,

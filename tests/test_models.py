@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 
+from nohands.analysis.configuration import Constraints
 from nohands.analysis.simulate import Simulator, constant_values, numpy_equations
 from nohands.analysis.stability import Linearization
 from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
@@ -70,8 +71,10 @@ def test_explicit_layout_builds(data_path):
 
 
 def _upright(model, parameters, speed):
-    lin = Linearization(model, model.values(parameters), parameters.benchmark["lam"])
-    q, u = lin.operating_point(speed)
+    """Upright rolling at ``speed``: ``Linearization.operating_point`` without forming the
+    linearisation (its lambdified dynamics take seconds)."""
+    q, u = Constraints(model, model.values(parameters)).upright(speed,
+                                                                  parameters.benchmark["lam"])
     state = dict(zip(model.coordinates, q, strict=True))
     state.update(zip(model.speeds, u, strict=True))
     return state

@@ -7,10 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from nohands.config import ModelSpec
 from nohands.errors import ComputationError, InputError
 from nohands.files import locked
-from nohands.model import build_model
 from nohands.native import compile_mode, library_path, main
 from nohands.ocp.exact import _key, interval_functions
 
@@ -35,6 +33,13 @@ def test_lock_without_waiting(tmp_path):
         assert third is True
 
 
+@pytest.fixture(scope="module")
+def bicycle(models, data_path):
+    """The smallest model, from the session's cache (built there once): each test compiles
+    its code into a cache of its own (``tmp_path``)."""
+    return models("bicycle")
+
+
 def _evaluate(functions, seed=0):
     rng = np.random.default_rng(seed)
     out = []
@@ -44,12 +49,12 @@ def _evaluate(functions, seed=0):
     return out
 
 
-def test_auto_compiles_quick_then_optimised_in_background(data_path, tmp_path, monkeypatch):
+def test_auto_compiles_quick_then_optimised_in_background(bicycle, tmp_path, monkeypatch):
     """The first solve gets the quick library while a detached process compiles the
     optimised one; the next gets that, and both give the same bits."""
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("NOHANDS_COMPILE", "auto")
-    model = build_model(ModelSpec(rider=None))
+    model = bicycle
     quick = interval_functions(model)
     assert quick.level == "quick" and quick.compiled
     optimised = library_path(tmp_path / "casadi" / _key(model, "backward-euler"), "optimised")
@@ -65,10 +70,10 @@ def test_auto_compiles_quick_then_optimised_in_background(data_path, tmp_path, m
     assert interval_functions(model).level == "quick"
 
 
-def test_failing_optimised_build_is_noted_and_not_retried(data_path, tmp_path, monkeypatch):
+def test_failing_optimised_build_is_noted_and_not_retried(bicycle, tmp_path, monkeypatch):
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("NOHANDS_COMPILE", "quick")
-    model = build_model(ModelSpec(rider=None))
+    model = bicycle
     interval_functions(model)
     stem = tmp_path / "casadi" / _key(model, "backward-euler")
     sources = sorted(stem.parent.glob(f"{stem.name}.*.c"))
@@ -86,7 +91,7 @@ def test_failing_optimised_build_is_noted_and_not_retried(data_path, tmp_path, m
         interval_functions(model)
 
 
-def test_auto_leaves_large_code_quick(data_path, tmp_path, monkeypatch):
+def test_auto_leaves_large_code_quick(bicycle, tmp_path, monkeypatch):
     """Above the size limit no background build starts (its -O1 compile would take tens of
     minutes and gigabytes)."""
     import nohands.native as native
@@ -95,7 +100,7 @@ def test_auto_leaves_large_code_quick(data_path, tmp_path, monkeypatch):
     monkeypatch.setenv("NOHANDS_COMPILE", "auto")
     started = []
     monkeypatch.setattr(native, "_optimise_in_background", lambda *a: started.append(a))
-    model = build_model(ModelSpec(rider=None))
+    model = bicycle
     monkeypatch.setattr(native, "OPTIMISE_LIMIT_BYTES", 1000)
     assert interval_functions(model).level == "quick" and started == []
     monkeypatch.setattr(native, "OPTIMISE_LIMIT_BYTES", 10**9)
