@@ -59,8 +59,11 @@ def _matrix(values, structure, shape):
     return sparse.coo_matrix((values, structure), shape=shape).toarray()
 
 
-@pytest.mark.parametrize("method", ["backward-euler", "midpoint"])
+@pytest.mark.parametrize("method", ["backward-euler",
+                                    pytest.param("midpoint", marks=pytest.mark.slow)])
 def test_same_nlp_as_opty(data_path, method):
+    """At a random point (the midpoint rule: opty's second build, slow; the default run
+    checks it against backward Euler, ``test_midpoint_is_backward_euler_at_the_mean``)."""
     problems = _problems("thesis-2025", method, 25)
     exact, opty = problems["exact"].nlp, problems["opty"].nlp
     rng = np.random.default_rng(3)
@@ -77,6 +80,47 @@ def test_same_nlp_as_opty(data_path, method):
     jac_opty = _matrix(opty.jacobian(free), opty.jacobianstructure(), shape)
     np.testing.assert_allclose(jac[:dynamics], jac_opty[:dynamics], atol=1e-8)
     np.testing.assert_array_equal(exact.lower_bound, np.clip(opty.lower_bound, -1e20, 1e20))
+
+
+def test_midpoint_is_backward_euler_at_the_mean(data_path):
+    """The midpoint NLP (opty's rule: the equations at the mean of nodes k-1 and k, the
+    rates their difference over h) from the backward-Euler residual (opty's above): its
+    dynamics rows are that residual at each interval's mean state, input and known values
+    with the interval's rates; its Jacobian matches central differences; its bounds are
+    backward Euler's."""
+    problems = {method: _problems("thesis-2025", method, 25, backends=("exact",))["exact"]
+                for method in ("midpoint", "backward-euler")}
+    problem = problems["midpoint"]
+    mid, euler = problem.nlp, problems["backward-euler"].nlp
+    rng = np.random.default_rng(3)
+    free = initial_guess(problem, "path") + 0.05 * rng.standard_normal(mid.num_free)
+    n, m = len(problem.state_names), len(problem.input_names)
+    assert mid.n_eq == euler.n_eq == n and mid.intervals == euler.intervals == 24
+    dynamics = mid.n_eq * mid.intervals
+    found = mid.constraints(free)
+    v = free[mid._columns]  # (x_k, x_k-1, r_k, r_k-1) per interval
+    x, x_prev, r, r_prev = v[:n], v[n:2 * n], v[2 * n:2 * n + m], v[2 * n + m:]
+    x_mean, r_mean = (x + x_prev) / 2, (r + r_prev) / 2
+    nk = mid._known.shape[0] // 2
+    k_mean = (mid._known[:nk] + mid._known[nk:]) / 2
+    at_mean = np.vstack([x_mean, x_mean - (x - x_prev), r_mean, r_mean])
+    residual = interval_functions(problem.model, "backward-euler").residual.map(
+        mid.intervals)(at_mean, np.vstack([k_mean, k_mean]), mid._constants,
+                       problem.interval).full()
+    scale = max(1.0, float(np.max(np.abs(residual))))
+    np.testing.assert_allclose(found[:dynamics].reshape(n, -1), residual, rtol=0,
+                               atol=1e-12 * scale)
+    np.testing.assert_array_equal(mid.lower_bound, euler.lower_bound)
+    np.testing.assert_array_equal(mid.upper_bound, euler.upper_bound)
+    jac = _matrix(mid.jacobian(free), mid.jacobianstructure(), (found.size, free.size))
+    step = 1e-6
+    for column in rng.choice(free.size, 40, replace=False):
+        offset = np.zeros_like(free)
+        offset[column] = step
+        estimate = (mid.constraints(free + offset) - mid.constraints(free - offset)) / (
+            2 * step)
+        np.testing.assert_allclose(jac[:, column], estimate,
+                                   atol=1e-6 * max(1.0, np.max(np.abs(estimate))))
 
 
 def test_hessian_matches_finite_differences(data_path):
@@ -123,13 +167,16 @@ def test_path_residual_hessian(path):
             np.testing.assert_allclose(eyy[smooth], estimate_y[smooth], atol=1e-5)
 
 
-@pytest.mark.parametrize("profile", ["default", "thesis-2025"])
+@pytest.mark.parametrize("profile", ["default",
+                                     pytest.param("thesis-2025", marks=pytest.mark.slow)])
 def test_backends_reach_the_same_optimum(data_path, profile):
     """Both backends pose the same NLP: each converges from the same guess to a feasible
     optimum; the exact backend's optimum has the same objective and constraint residual in
     opty's NLP; opty's optimum, warm-started in the exact backend, stays the optimum to 1e-6.
     (The limited-memory path is chaotic at round-off: a 1e-15 change of the gradient can
-    send it to another local optimum, so the two optima are not compared directly.)"""
+    send it to another local optimum, so the two optima are not compared directly.)
+    The thesis profile (200 nodes, ~25 s) is slow; its NLP is compared with opty's in the
+    default run (``test_same_nlp_as_opty``)."""
     # thesis-2025's reference bounds need a finer grid (test_ocp.py, node 2 test)
     problems = _problems(profile, "backward-euler", 60 if profile == "default" else 200)
     found = {}

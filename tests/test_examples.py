@@ -1,7 +1,9 @@
 """The scripts in examples/ run as a user runs them, each in its own folder (tmp_path), so
 their output (``results/examples/...``) lands there. The stability figure (seconds)
-and the gallery's ``plot_*`` examples run by default; the optimal-control figures take minutes
-to hours and are marked slow."""
+and ``plot_parameters`` run by default (the documentation build, tests/test_docs_build.py,
+executes both ``plot_*`` examples and checks the benchmark eigenvalues' output); the
+benchmark eigenvalues as a script and the optimal-control figures (minutes to hours) are
+marked slow."""
 from __future__ import annotations
 
 import os
@@ -45,7 +47,10 @@ def test_stability_fig_1_3(tmp_path, data_path):
     assert figure.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_plot_benchmark_eigenvalues(tmp_path, data_path):
+    """Slow: the default run executes this example in the gallery (tests/test_docs_build.py)
+    and finds the same weave and capsize speeds in its output."""
     out = run_example("plot_benchmark_eigenvalues.py", tmp_path, timeout=600)
     weave, capsize = map(float, re.search(r"weave ([\d.]+) m/s, capsize ([\d.]+)", out).groups())
     assert weave == pytest.approx(4.292, abs=1e-3)      # Meijaard et al. (2007)

@@ -1,4 +1,10 @@
-"""Every rider layout builds; the CombiJoint, steer spring and cache behave as specified."""
+"""Every rider layout builds; the CombiJoint, steer spring and cache behave as specified.
+
+The triple models and Single-Torso (~10-30 s each to build cold, used by no other test) are
+built in the slow run only; the default run assembles them (their variables, dependent
+coordinates and constraints) and builds every joint they combine in other layouts: the pin
+and combi seats, the pin torso (Double-Pin, Double-Combi) and the pin neck
+(``test_explicit_layout_builds``)."""
 from __future__ import annotations
 
 import contextlib
@@ -14,6 +20,7 @@ from nohands.analysis.stability import Linearization
 from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
 from nohands.errors import InputError
 from nohands.model import build_model
+from nohands.model.assembly import assemble
 from nohands.parameters import load_parameters
 
 BICYCLE_STATES = ("x", "y", "yaw", "roll", "pitch", "rear_wheel", "steer", "front_wheel")
@@ -32,7 +39,11 @@ EXPECTED = {  # rider coordinates and inputs of each named model
 }
 
 
-@pytest.mark.parametrize("name", sorted(MODEL_NAMES))
+SLOW_BUILDS = ("single-torso", "triple-combi", "triple-pin")  # built by no other default test
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_BUILDS
+                                  else n for n in sorted(MODEL_NAMES)])
 def test_named_model_states_and_inputs(models, name):
     model = models(name)
     rider_q, inputs = EXPECTED[name]
@@ -43,6 +54,21 @@ def test_named_model_states_and_inputs(models, name):
     assert model.dependent_coordinates == (("pitch", "seat_shift") if combi else ("pitch",))
     assert model.eom.shape == (2 * len(model.coordinates), 1)
     assert model.holonomic.shape[0] == (2 if combi else 1)
+
+
+@pytest.mark.parametrize("name", SLOW_BUILDS)
+def test_named_layout_assembles(name):
+    """The layouts built in the slow run only, assembled (no equations of motion): the
+    coordinates, inputs, dependent coordinates and constraints their models get."""
+    system, parts = assemble(ModelSpec(rider=parse_model(name)))
+    rider_q, inputs = EXPECTED[name]
+    assert tuple(parts.q_names) == (*BICYCLE_STATES, *rider_q)
+    assert tuple(parts.inputs) == inputs and len(parts.u) == len(parts.q)
+    combi = "seat_shift" in rider_q
+    dependent = tuple(parts.q_names[parts.q.index(q)] for q in system.q_dep)
+    assert dependent == (("pitch", "seat_shift") if combi else ("pitch",))
+    assert len(system.holonomic_constraints) == (2 if combi else 1)
+    assert len(system.u_dep) == len(system.velocity_constraints)
 
 
 def test_explicit_model_names():
@@ -66,8 +92,12 @@ def test_impossible_layouts(text, message):
 
 
 def test_explicit_layout_builds(data_path):
+    """The pin neck alone (the triple models' neck, in the default run)."""
     model = build_model(ModelSpec(rider=parse_model("neck=pin")))
     assert tuple(model.inputs) == ("neck_torque",)
+    assert tuple(model.coordinates) == (*BICYCLE_STATES, "neck_lean")
+    assert model.dependent_coordinates == ("pitch",)
+    assert model.eom.shape == (18, 1) and model.holonomic.shape[0] == 1
 
 
 def _upright(model, parameters, speed):

@@ -66,9 +66,12 @@ def test_thesis_profile_counts_from_node_2(data_path):
     assert again["avg_speed_ms"] == pytest.approx(result.metrics["avg_speed_ms"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_no_countersteer_bounds_hold(data_path):
     """The constrained turn is hard for the limited-memory solver on coarse grids; whatever it
-    returns keeps yaw and steer on the turn's side and is flagged."""
+    returns keeps yaw and steer on the turn's side and is flagged. (Slow: ~20 s of failing
+    starts; the default run checks the same of the tightened start's result,
+    tests/test_tightened.py.)"""
     result = solve("single-pin", "turn-no-countersteer", nodes=50, max_iter=300,
                    reporter=QUIET)
     assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8

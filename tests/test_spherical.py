@@ -1,6 +1,10 @@
 """The spherical torso joint (docs/models.md): its variables, a free motion that conserves
 energy and keeps the constraints, the mass budget, and the upright eigenvalues, which tend to
-the pin torso's as the flexion and twist are stiffened."""
+the pin torso's as the flexion and twist are stiffened.
+
+The model's build (~40 s cold, no other test needs it) is in the slow run, with the tests of
+its motion and eigenvalues; the default run checks its variables, bounds, rates, values and
+bodies from the assembly and the declared variables (no equations of motion)."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,7 +16,8 @@ from nohands.analysis.simulate import Simulator
 from nohands.analysis.stability import Linearization
 from nohands.config import ModelSpec, parse_model
 from nohands.model import build_model
-from nohands.model.assembly import assemble
+from nohands.model.assembly import assemble, describe
+from nohands.model.values import named_values
 from nohands.ocp.tasks import default_bounds, make_task
 from nohands.parameters import load_parameters
 
@@ -26,10 +31,47 @@ def spherical(data_path):
 
 
 @pytest.fixture(scope="module")
+def assembled(data_path):
+    return assemble(ModelSpec(rider=parse_model(SPHERICAL)))
+
+
+@pytest.fixture(scope="module")
 def parameters(data_path):
     return load_parameters("Browser", "Jason")
 
 
+def test_variables_bounds_and_rates_of_the_layout(assembled, parameters):
+    """``test_variables_bounds_and_rates`` without the build: the assembly's coordinates,
+    inputs and constraints, the declared variables' bounds, final values and rates (the
+    model's own table, checked against the assembly when it is built) and the values."""
+    system, parts = assembled
+    spec = ModelSpec(rider=parse_model(SPHERICAL))
+    assert tuple(parts.q_names)[8:] == ("seat_lean", "torso_lean", "torso_flexion",
+                                        "torso_twist")
+    assert tuple(parts.inputs) == ("seat_torque", "torso_torque", "torso_flexion_torque",
+                                   "torso_twist_torque")
+    assert [parts.q_names[parts.q.index(q)] for q in system.q_dep] == ["pitch"]
+    assert len(parts.q) == len(parts.u) == 12 and len(system.holonomic_constraints) == 1
+    variables = describe(spec)
+    by_name = {v.name: v for v in variables}
+    bounds = default_bounds(make_task("lane-switch", speed=4.0), variables)
+    for name, torque in (("torso_lean", "torso_torque"),
+                         ("torso_flexion", "torso_flexion_torque"),
+                         ("torso_twist", "torso_twist_torque")):
+        assert bounds[name] == pytest.approx((-np.pi / 4, np.pi / 4))
+        assert by_name[name].final == 0.0
+        assert by_name[torque].rate == f"{name}_rate"
+    values = named_values(parameters, spec.rider)
+    for tag in ("", "_flexion", "_twist"):  # every axis defaults to the pin torso's rates
+        assert values[f"torso_joint_spring_damper_k{tag}"] == 0.0
+        assert values[f"torso_joint_spring_damper_c{tag}"] == 10.0
+    stiff = parameters.with_rider(stiffness={**parameters.rider.stiffness, "torso_twist": 50.0})
+    values = named_values(stiff, spec.rider)
+    assert values["torso_joint_spring_damper_k_twist"] == 50.0
+    assert values["torso_joint_spring_damper_k_flexion"] == 0.0
+
+
+@pytest.mark.slow
 def test_variables_bounds_and_rates(spherical, parameters):
     model = spherical
     assert tuple(model.coordinates)[8:] == ("seat_lean", "torso_lean", "torso_flexion",
@@ -55,8 +97,8 @@ def test_variables_bounds_and_rates(spherical, parameters):
     assert values["torso_joint_spring_damper_k_flexion"] == 0.0
 
 
-def test_descriptions(data_path):
-    _, parts = assemble(ModelSpec(rider=parse_model(SPHERICAL)))
+def test_descriptions(assembled):
+    _, parts = assembled
     joint = parts.root.rider.torso_joint
     for component in (joint, *joint.load_groups):
         for symbol in (*component.symbols.values(), *component.q, *component.u):
@@ -109,10 +151,10 @@ def test_free_motion_conserves_energy(spherical, parameters, stiffness, duration
     assert drift < 1e-6 and constraint < 1e-12
 
 
-def test_mass_budget(spherical, parameters):
+def test_mass_budget(assembled, parameters):
     """The model's bodies weigh the bicycle alone plus the whole rider (83.5 kg)."""
-    system, parts = assemble(spherical.spec)
-    values = {s.name: v for s, v in spherical.values(parameters).items()}
+    system, parts = assembled
+    values = named_values(parameters, parse_model(SPHERICAL))
     masses = [sm.sympify(body.mass) for body in system.bodies
               if body is not parts.bicycle.ground.body and body.mass != 0]
     assert len(masses) == 7  # frames, wheels, lower and upper torso, head

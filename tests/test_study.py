@@ -133,7 +133,11 @@ def test_dask_cluster_sweep(data_path, tmp_path):
             process.wait(timeout=30)
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes(data_path, tmp_path):
+    """kill -9 of the whole sweep (its process group): a rerun completes every case without
+    redoing a finished one. (Slow: the default run checks the same resumption after a kill
+    -9 of the sweep's main process alone, ``test_sweep_main_killed``.)"""
     path = write_study(tmp_path, "killed", speeds=LONG_SPEEDS)
     process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "sweep", str(path),
                                 "--workers", "1", "--quiet"], start_new_session=True,

@@ -98,9 +98,12 @@ def test_the_tightened_guess_needs_a_tightened_bound(data_path):
 def test_a_small_no_countersteer_turn_from_the_free_turn(data_path):
     """Single-Pin, default profile, 60 nodes: the continuation starts from the converged
     free turn and every converged step respects its bounds, which lie between the free
-    turn's reach and the task's; the start records the steps."""
+    turn's reach and the task's; the start records the steps. Whatever the solve returns
+    keeps steer and yaw on the turn's side and is flagged by its status."""
     result = solve("single-pin", "turn-no-countersteer", nodes=60, guess="tightened",
                    max_iter=150, reporter=QUIET)
+    assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8
+    assert result.outcome.converged == (result.outcome.status in (0, 1))
     start = result.starts[0]
     steps = start["tightened_from"]["steps"]
     assert start["strategy"] == "tightened" and steps[0]["fraction"] == "relaxed"
