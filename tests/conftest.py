@@ -3,8 +3,9 @@ parallel run.
 
 The default run is parallel (pytest-xdist, ``-n auto --dist loadfile`` in pyproject.toml):
 each file runs on one worker, so a file's module fixtures are built once and the tests that
-let opty compile into the shared ``opty`` cache folder (opty numbers its modules without a
-lock) never run in two processes at once. ``-n 0`` runs in this process (for ``--pdb``).
+let opty compile into its cache folder (opty numbers its modules without a lock; only
+tests/test_exact.py does, unoptimised, into ``opty-quick``) never run in two processes at
+once. ``-n 0`` runs in this process (for ``--pdb``).
 The workers share the on-disk cache (``$NOHANDS_CACHE_DIR``); an entry is built by one of
 them while the other waits for it (``nohands.files.locked``). The exact backend's code is
 compiled quick only (``NOHANDS_COMPILE=quick`` unless set): a background optimised compile per
@@ -22,11 +23,14 @@ from nohands.model import build_model
 
 os.environ.setdefault("NOHANDS_COMPILE", "quick")
 
-# Files started first (longest first: a long file started last would end the run alone);
-# the others follow in their usual order.
-FIRST = ("test_exact.py", "test_study.py", "test_models.py", "test_faults_cache.py",
-         "test_stability.py", "test_ocp.py", "test_examples.py", "test_components.py",
-         "test_packaging.py", "test_animate.py", "test_api.py", "test_docs_build.py")
+# Files started first, longest first (a long file started last would end the run alone;
+# cold-cache times on 2 cores, 2026-12-18: study ~150 s, models ~130 s, exact ~90 s, then
+# 15-50 s each); the others follow in their usual order.
+FIRST = ("test_study.py", "test_models.py", "test_exact.py", "test_ocp.py",
+         "test_stability.py", "test_faults_cache.py", "test_native.py", "test_animate.py",
+         "test_lifted.py", "test_components.py", "test_tightened.py", "test_packaging.py",
+         "test_steady.py", "test_docs_build.py", "test_cli.py", "test_examples.py",
+         "test_api.py")
 
 
 def _spec(name: str) -> ModelSpec:
