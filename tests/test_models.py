@@ -1,15 +1,13 @@
 """Every rider layout builds; the CombiJoint, steer spring and cache behave as specified.
 
-The triple models and Single-Torso (~10-30 s each to build cold, used by no other test) are
-built in the slow run only; the default run assembles them (their variables, dependent
-coordinates and constraints) and builds every joint they combine in other layouts: the pin
-and combi seats, the pin torso (Double-Pin, Double-Combi) and the pin neck
-(``test_explicit_layout_builds``)."""
+The named models come from the package (shipped, derived by scripts/ship_models.py); the
+default run derives Single-Pin again and compares, the slow run every named model."""
 from __future__ import annotations
 
 import contextlib
 import io
 import json
+import lzma
 import pickle
 import subprocess
 import sys
@@ -23,8 +21,9 @@ from nohands.analysis.simulate import Simulator, constant_values, numpy_equation
 from nohands.analysis.stability import Linearization
 from nohands.config import MODEL_NAMES, ModelSpec, RiderSpec, parse_model
 from nohands.errors import InputError
-from nohands.model import build_model
-from nohands.model.assembly import assemble
+from nohands.files import is_sealed
+from nohands.model import build, build_model
+from nohands.model.build import SHIPPED, model_cache_key
 from nohands.parameters import load_parameters
 
 BICYCLE_STATES = ("x", "y", "yaw", "roll", "pitch", "rear_wheel", "steer", "front_wheel")
@@ -43,11 +42,7 @@ EXPECTED = {  # rider coordinates and inputs of each named model
 }
 
 
-SLOW_BUILDS = ("single-torso", "triple-combi", "triple-pin")  # built by no other default test
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_BUILDS
-                                  else n for n in sorted(MODEL_NAMES)])
+@pytest.mark.parametrize("name", sorted(MODEL_NAMES))
 def test_named_model_states_and_inputs(models, name):
     model = models(name)
     rider_q, inputs = EXPECTED[name]
@@ -58,21 +53,6 @@ def test_named_model_states_and_inputs(models, name):
     assert model.dependent_coordinates == (("pitch", "seat_shift") if combi else ("pitch",))
     assert model.eom.shape == (2 * len(model.coordinates), 1)
     assert model.holonomic.shape[0] == (2 if combi else 1)
-
-
-@pytest.mark.parametrize("name", SLOW_BUILDS)
-def test_named_layout_assembles(name):
-    """The layouts built in the slow run only, assembled (no equations of motion): the
-    coordinates, inputs, dependent coordinates and constraints their models get."""
-    system, parts = assemble(ModelSpec(rider=parse_model(name)))
-    rider_q, inputs = EXPECTED[name]
-    assert tuple(parts.q_names) == (*BICYCLE_STATES, *rider_q)
-    assert tuple(parts.inputs) == inputs and len(parts.u) == len(parts.q)
-    combi = "seat_shift" in rider_q
-    dependent = tuple(parts.q_names[parts.q.index(q)] for q in system.q_dep)
-    assert dependent == (("pitch", "seat_shift") if combi else ("pitch",))
-    assert len(system.holonomic_constraints) == (2 if combi else 1)
-    assert len(system.u_dep) == len(system.velocity_constraints)
 
 
 def test_explicit_model_names():
@@ -248,6 +228,43 @@ def test_model_cache(tmp_path, monkeypatch, data_path):
     rebuilt = build_model(spec)
     assert not rebuilt.from_cache and rebuilt.eom == first.eom
     assert build_model(spec).from_cache
+
+
+def test_named_models_are_shipped():
+    """Each named model is shipped under today's cache key, and nothing else is."""
+    keys = {f"{model_cache_key(ModelSpec(rider=parse_model(n)))}.pkl.xz" for n in MODEL_NAMES}
+    assert {p.name for p in SHIPPED.glob("*.pkl.xz")} == keys, (
+        "the shipped models are stale: run .venv/bin/python scripts/ship_models.py")
+
+
+@pytest.mark.parametrize("name", [n if n == "single-pin" else
+                                  pytest.param(n, marks=pytest.mark.slow)
+                                  for n in sorted(MODEL_NAMES)])
+def test_shipped_model_is_the_derived_one(name, data_path):
+    spec = ModelSpec(rider=parse_model(name))
+    derived = build_model(spec, cache=False)
+    shipped = pickle.loads(lzma.decompress(
+        (SHIPPED / f"{model_cache_key(spec)}.pkl.xz").read_bytes()))
+    assert shipped.eom == derived.eom and shipped.state_names == derived.state_names
+    assert shipped.constants == derived.constants
+    assert shipped.variables == derived.variables
+    assert shipped.constant_table == derived.constant_table
+
+
+def test_empty_cache_takes_the_shipped_model(tmp_path, monkeypatch):
+    """An empty cache is filled from the shipped model (sealed, not derived); a damaged
+    shipped file is not used."""
+    monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
+    spec = ModelSpec(rider=parse_model("single-pin"))
+    key = model_cache_key(spec)
+    start = time.perf_counter()
+    model = build_model(spec)
+    assert model.from_cache and time.perf_counter() - start < 5.0
+    assert is_sealed(tmp_path / "models" / f"{key}.pkl") and build_model(spec).from_cache
+    monkeypatch.setattr(build, "SHIPPED", tmp_path / "shipped")
+    (tmp_path / "shipped").mkdir()
+    (tmp_path / "shipped" / f"{key}.pkl.xz").write_bytes(b"not xz")
+    assert build._shipped(key) is None and build._shipped("0" * 24) is None
 
 
 def test_values_need_matching_parameters(models, data_path):

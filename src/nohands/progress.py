@@ -90,13 +90,15 @@ def eom_first_build(spec) -> str:
 
 
 def model_cached(spec) -> bool:
-    """Whether the equations of motion of ``spec`` (a ModelSpec) are in the cache, for the
-    progress messages (a stage that takes seconds only when they are not)."""
+    """Whether the equations of motion of ``spec`` (a ModelSpec) are in the cache or shipped,
+    for the progress messages (a stage that takes seconds only when they are neither)."""
     from nohands.data import cache_dir
-    from nohands.model.build import model_cache_key
+    from nohands.model.build import SHIPPED, model_cache_key
 
     try:
-        return (cache_dir("models") / f"{model_cache_key(spec)}.pkl").is_file()
+        key = model_cache_key(spec)
+        return ((cache_dir("models") / f"{key}.pkl").is_file()
+                or (SHIPPED / f"{key}.pkl.xz").is_file())
     except OSError:
         return False
 

@@ -15,10 +15,15 @@ source of this package's model modules and of every module defining a registered
 (so a joint registered at run time gets its own entries); a corrupted entry is rebuilt. A
 model's equations stay pickled until first used (``EQUATIONS``): a solve from cached code
 needs its names and tables alone, and unpickling the equations takes a third of a second.
+
+The named models (``MODEL_NAMES``, lumped legs) are shipped with the package, derived
+(``SHIPPED``, written by ``scripts/ship_models``, compressed): an empty cache takes its entry
+from there when its key matches, and derives it otherwise (any change to the key's inputs).
 """
 from __future__ import annotations
 
 import inspect
+import lzma
 import pickle
 import time
 from dataclasses import asdict, dataclass, field
@@ -35,6 +40,7 @@ from nohands.files import atomic_write, content_key, is_sealed, locked, seal, so
 __all__ = ["Constant", "Model", "Variable", "build_model", "model_cache_key"]
 
 CACHE_FORMAT = 2
+SHIPPED = Path(__file__).with_name("shipped")  # {key}.pkl.xz of the named models
 # sympy.physics.mechanics' time symbol (dynamicsymbols._t, the same object), named here so
 # that a solve from the cache does not import sympy.physics (0.4 s)
 TIME = sm.Symbol("t")
@@ -152,10 +158,21 @@ def build_model(spec: ModelSpec | None = None, cache: bool = True) -> Model:
             model = _load(path)
             if model is not None:
                 return model
-        data = pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL)
+        shipped = _shipped(path.stem)
+        data = shipped or pickle.dumps(_build(spec), protocol=pickle.HIGHEST_PROTOCOL)
         atomic_write(path, data)
         seal(path)
-    return pickle.loads(data)
+    model = pickle.loads(data)
+    object.__setattr__(model, "from_cache", shipped is not None)  # shipped: not derived here
+    return model
+
+
+def _shipped(key: str) -> bytes | None:
+    """The shipped model of this key (the pickle ``build_model`` writes), or None."""
+    try:
+        return lzma.decompress((SHIPPED / f"{key}.pkl.xz").read_bytes())
+    except (OSError, lzma.LZMAError):  # none for this key, or damaged: derived instead
+        return None
 
 
 def _load(path: Path) -> Model | None:
