@@ -128,7 +128,7 @@ def test_hessian_matches_finite_differences(data_path):
     nlp = problem.nlp
     rng = np.random.default_rng(4)
     free = initial_guess(problem, "path") + 0.05 * rng.standard_normal(nlp.num_free)
-    lagrange, sigma = rng.standard_normal(nlp.n_eq * nlp.intervals + len(nlp._values)), 0.7
+    lagrange, sigma = rng.standard_normal(nlp.n_eq * nlp.intervals + len(nlp._instance.values)), 0.7
     lower = _matrix(nlp.hessian(free, lagrange, sigma), nlp.hessianstructure(),
                     (free.size, free.size))
     hessian = lower + np.tril(lower, -1).T
@@ -207,7 +207,7 @@ def test_thesis_initial_rates_are_implied(data_path):
         problem = _problems(profile, "backward-euler", 20, backends=("exact",))["exact"]
         nlp = problem.nlp
         free = initial_guess(problem, "path")
-        rows = nlp.n_eq * nlp.intervals + len(nlp._values)
+        rows = nlp.n_eq * nlp.intervals + len(nlp._instance.values)
         jac = _matrix(nlp.jacobian(free), nlp.jacobianstructure(), (rows, free.size))
         singular = np.linalg.svd(jac, compute_uv=False)
         assert singular[-1] > 1e-6 * singular[0], profile
@@ -309,7 +309,7 @@ def test_buffered_callbacks_equal_a_plain_recomputation(data_path):
     rng = np.random.default_rng(6)
     base = initial_guess(problem, "path")
     points = [base + 0.05 * rng.standard_normal(base.size) for _ in range(3)]
-    lagrange = rng.standard_normal(nlp.n_eq * nlp.intervals + len(nlp._values))
+    lagrange = rng.standard_normal(nlp.n_eq * nlp.intervals + len(nlp._instance.values))
     order = ["objective", "gradient", "hessian", "constraints", "jacobian", "gradient",
              "objective", "hessian", "hessian", "objective"]
     with problem.weighted({"tracking": 7.0}):
