@@ -72,6 +72,7 @@ def measure(name: str) -> dict:
     c, w = cold["record"], warm["record"]
     row = {"problem": name, "cold_s": cold["wall_s"], "cold_to_ipopt_s": cold["to_ipopt_s"],
            "eom_s": c["timings"]["model_build_s"],
+           "eom_shipped": c["timings"]["model_from_cache"],
            "compile_s": c["timings"]["codegen_compile_s"],
            "cold_level": c["timings"].get("code_level"), "cold_ipopt_s": c["timings"]["solve_s"],
            "background_after_s": background, "warm_s": warm["wall_s"],
@@ -93,7 +94,8 @@ def table(rows: list[dict]) -> list[str]:
         same = "identical" if r["objective"][0] == r["objective"][1] else "DIFFER"
         lines.append(
             f"| {r['problem']} | {r['cold_s']:.1f} | {r['cold_to_ipopt_s']:.1f} | "
-            f"{r['eom_s']:.1f} | {r['compile_s']:.1f} ({r['cold_level']}) | "
+            f"{r['eom_s']:.1f}{' (shipped)' if r.get('eom_shipped') else ''} | "
+            f"{r['compile_s']:.1f} ({r['cold_level']}) | "
             f"{r['cold_ipopt_s']:.2f} | {r['background_after_s']:.0f} | {r['warm_s']:.1f} | "
             f"{r['warm_to_ipopt_s']:.2f} | {r['warm_ipopt_s']:.2f} ({r['warm_level']}) | "
             f"{r['iterations'][0]} / {r['iterations'][1]} | {r['objective'][0]:.13g} "
@@ -130,7 +132,9 @@ def main() -> None:
         f"Whole run {time.perf_counter() - started:.0f} s.", "",
         "`.venv/bin/python benchmarks/first_run.py` (docstring): cold = empty cache (the data "
         "tree present), quick (-O0) code, the optimised (-O1) build started in the "
-        "background; warm = the next process, after that build.", "",
+        "background; warm = the next process, after that build. The named models' equations "
+        "ship with the package (src/nohands/model/shipped): \"(shipped)\" when the cold run "
+        "took them from there.", "",
         *table(rows), "",
     ]
     out.write_text("\n".join(lines))
