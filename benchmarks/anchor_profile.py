@@ -40,9 +40,10 @@ def _value(text: str):
 
 
 def _timed(nlp, log: dict):
-    """Wrap the callbacks cyipopt holds so each call's time lands in ``log[name]``."""
+    """Wrap the NLP's callbacks (IPOPT calls them by name) so each call's time lands in
+    ``log[name]``."""
     for name in CALLBACKS:
-        inner, times = getattr(nlp, f"_Problem__{name}"), log.setdefault(name, [])
+        inner, times = getattr(nlp, name), log.setdefault(name, [])
 
         def timed(*args, _inner=inner, _times=times):
             start = time.perf_counter()
@@ -50,7 +51,7 @@ def _timed(nlp, log: dict):
             _times.append(time.perf_counter() - start)
             return result
 
-        setattr(nlp, f"_Problem__{name}", timed)
+        setattr(nlp, name, timed)
 
 
 def main() -> None:

@@ -334,8 +334,7 @@ imported = [name for name in heavy if name in sys.modules]
 import cyipopt, ipopt_wrapper  # cyipopt itself, loaded after its wrapper: the same objects
 from cyipopt import exceptions
 same = (cyipopt.Problem is ipopt_wrapper.Problem
-        and cyipopt.CyIpoptEvaluationError is exceptions.CyIpoptEvaluationError
-        and nohands.ocp.exact.ExactNLP.__mro__[1] is cyipopt.Problem)
+        and cyipopt.CyIpoptEvaluationError is exceptions.CyIpoptEvaluationError)
 print(json.dumps({"imported": imported, "equations": "_equations" not in vars(model),
                   "cyipopt": same}))
 """

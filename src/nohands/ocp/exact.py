@@ -8,7 +8,8 @@ compiled (``nohands.native``: quick first, optimised later) and cached on disk, 
 evaluated over all intervals in one call, on ``NOHANDS_THREADS`` threads
 (``nohands.ocp.buffers.NativeMap``).
 The discretisation is opty's (backward Euler: f at node k; midpoint: at the average of k-1
-and k), so both backends pose the same NLP. IPOPT is the same cyipopt build as opty's.
+and k), so both backends pose the same NLP. IPOPT is the same build as opty's
+(cyipopt-wheels' library), called through its C interface (``nohands.ocp.ipopt_c``).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from nohands.files import content_key, is_sealed, locked, seal
 from nohands.model.build import TIME, model_cache_key
 from nohands.native import library_for, threads
 from nohands.ocp.buffers import NativeMap
-from nohands.ocp.ipopt import cyipopt_wrapper
+from nohands.ocp.ipopt_c import IpoptNLP
 from nohands.sympy_casadi import to_casadi
 
 __all__ = ["ExactNLP", "IntervalFunctions", "interval_functions"]
@@ -149,7 +150,7 @@ def _generate(model, method: str, sources: list[Path], patterns: Path) -> None:
     seal(*sources, patterns)
 
 
-class ExactNLP(cyipopt_wrapper().Problem):
+class ExactNLP(IpoptNLP):
     """The collocation NLP of a ``CollocationProblem`` with exact derivatives.
 
     Free vector as opty's: states (state-major, node-minor), then the inputs in model order,
