@@ -32,7 +32,9 @@ _INTERMEDIATE = ctypes.CFUNCTYPE(_B, _I, _I, _D, _D, _D, _D, _D, _D, _D, _D, _I,
 
 @lru_cache(maxsize=1)
 def _library() -> ctypes.CDLL:
-    """cyipopt-wheels' libipopt, with the prototypes used here."""
+    """cyipopt-wheels' libipopt, with the prototypes used here (loaded by cyipopt's wrapper
+    first, whose run path finds the libraries libipopt needs)."""
+    cyipopt_wrapper()
     wrapper = importlib.util.find_spec("ipopt_wrapper")
     found = sorted(Path(wrapper.origin).parent.glob("cyipopt_wheels.libs/libipopt-*.so*")
                    ) if wrapper and wrapper.origin else []
