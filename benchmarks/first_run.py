@@ -34,7 +34,8 @@ TIMEOUT_S = 1800
 
 
 def run(arguments: list[str], cache: Path, out: Path) -> dict:
-    """One ``nohands solve -v`` in a fresh process: its record, wall time and time to IPOPT."""
+    """One ``nohands solve -v`` in a fresh process: its record, wall time, time to IPOPT and
+    peak resident memory."""
     env = dict(os.environ, NOHANDS_CACHE_DIR=str(cache), NOHANDS_COMPILE="auto")
     start = time.perf_counter()
     to_ipopt = None
@@ -44,11 +45,14 @@ def run(arguments: list[str], cache: Path, out: Path) -> dict:
         for line in process.stderr:
             if to_ipopt is None and line.lstrip().startswith("solving from"):
                 to_ipopt = time.perf_counter() - start
+        _, status, usage = os.wait4(process.pid, 0)  # this process' own peak memory
+        process.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - start
     if not (out / "record.json").is_file():
         raise SystemExit(f"solve failed: nohands {' '.join(arguments)}")
     record = json.loads((out / "record.json").read_text())
-    return {"record": record, "wall_s": wall, "to_ipopt_s": to_ipopt}
+    return {"record": record, "wall_s": wall, "to_ipopt_s": to_ipopt,
+            "peak_rss_mb": usage.ru_maxrss / 1024}
 
 
 def wait_for_optimised(cache: Path) -> float:
@@ -78,6 +82,7 @@ def measure(name: str) -> dict:
            "background_after_s": background, "warm_s": warm["wall_s"],
            "warm_to_ipopt_s": warm["to_ipopt_s"], "warm_level": w["timings"].get("code_level"),
            "warm_ipopt_s": w["timings"]["solve_s"],
+           "peak_rss_mb": [cold["peak_rss_mb"], warm["peak_rss_mb"]],
            "iterations": [c["outcome"]["iterations"], w["outcome"]["iterations"]],
            "objective": [c["outcome"]["objective"], w["outcome"]["objective"]],
            "converged": [c["outcome"]["converged"], w["outcome"]["converged"]]}
@@ -88,8 +93,9 @@ def measure(name: str) -> dict:
 def table(rows: list[dict]) -> list[str]:
     lines = ["| problem | cold total [s] | cold: to IPOPT [s] | equations [s] | code + quick "
              "compile [s] | cold IPOPT [s] | optimised ready after [s] | warm total [s] | warm: "
-             "to IPOPT [s] | warm IPOPT [s] | iterations cold / warm | objective cold / warm |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "to IPOPT [s] | warm IPOPT [s] | iterations cold / warm | objective cold / warm | "
+             "peak memory cold / warm [MB] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         same = "identical" if r["objective"][0] == r["objective"][1] else "DIFFER"
         lines.append(
@@ -99,7 +105,7 @@ def table(rows: list[dict]) -> list[str]:
             f"{r['cold_ipopt_s']:.2f} | {r['background_after_s']:.0f} | {r['warm_s']:.1f} | "
             f"{r['warm_to_ipopt_s']:.2f} | {r['warm_ipopt_s']:.2f} ({r['warm_level']}) | "
             f"{r['iterations'][0]} / {r['iterations'][1]} | {r['objective'][0]:.13g} "
-            f"({same}) |")
+            f"({same}) | {r['peak_rss_mb'][0]:.0f} / {r['peak_rss_mb'][1]:.0f} |")
     return lines
 
 
@@ -132,7 +138,9 @@ def main() -> None:
         f"Whole run {time.perf_counter() - started:.0f} s.", "",
         "`.venv/bin/python benchmarks/first_run.py` (docstring): cold = empty cache (the data "
         "tree present), quick (-O0) code, the optimised (-O1) build started in the "
-        "background; warm = the next process, after that build. The named models' equations "
+        "background; warm = the next process, after that build. Peak memory: the largest "
+        "resident set of the solve's process or one it waited for (the quick compiler), from "
+        "`wait4`. The named models' equations "
         "ship with the package (src/nohands/model/shipped): \"(shipped)\" when the cold run "
         "took them from there.", "",
         *table(rows), "",
