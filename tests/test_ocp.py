@@ -185,6 +185,44 @@ def test_every_guess_strategy_runs(small_problem, strategy):
         assert info["status"] in (0, 1)
 
 
+def test_simulated_guess_follows_the_path_upright(small_problem):
+    """The simulated guess' path follower stabilises the linearisation it is designed on
+    (Single-Pin, 14 km/h: open loop a capsizing and a weave mode) and keeps the nonlinear
+    bicycle up along the lane switch, its torques within their bounds and the ones the
+    simulation applied."""
+    from nohands.analysis.stability import Linearization, coupled_states
+    from nohands.ocp.guess import _path_follower
+
+    problem, simulator = small_problem
+    speed = problem.path.length / problem.task.duration
+    names = problem.state_names
+    upright = np.concatenate(problem.constraints.upright(speed, problem.upright[
+        names.index("pitch")]))
+    linear = Linearization(problem.model, problem.values, upright[names.index("pitch")])
+    a, b = linear.state_space(speed)
+    keep = coupled_states(a)
+    assert np.max(np.linalg.eigvals(a[np.ix_(keep, keep)]).real) > 1.0  # unstable alone
+    follower = _path_follower(problem, speed, upright)
+    kept = sorted(set(keep) | {linear.state_names.index(c) for c in ("y", "yaw")})
+    gain = np.column_stack([  # the feedback's linear gain, column by column
+        -(follower(0.0, _nudged(upright, names, linear.state_names[i], 1e-6)) -
+          follower(0.0, upright)) / 1e-6 for i in kept])
+    closed = a[np.ix_(kept, kept)] - b[kept] @ gain
+    assert np.max(np.linalg.eigvals(closed).real) < -0.05
+    states, inputs = problem.unpack(initial_guess(problem, "simulated", simulator=simulator))
+    assert np.max(np.abs(np.degrees(states[:, names.index("roll")]))) < 10.0
+    assert states[-1, names.index("x")] > 0.95 * problem.path.end[0]
+    low, high = problem.bounds["seat_torque"]
+    assert np.all((inputs >= low) & (inputs <= high)) and np.max(np.abs(inputs)) > 1.0
+    assert np.allclose(inputs[5], follower(problem.times[5], states[5]))
+
+
+def _nudged(state, names, name, step):
+    nudged = state.copy()
+    nudged[names.index(name)] += step
+    return nudged
+
+
 def test_previous_guess_at_another_duration_scales_the_rates(small_problem):
     problem, _ = small_problem
     path = initial_guess(problem, "path")

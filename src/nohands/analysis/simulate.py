@@ -12,6 +12,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib.metadata import version
 
 import numpy as np
@@ -83,25 +84,34 @@ class Simulator:
     def simulate(self, initial: dict[str, float], duration: float, num: int = 101,
                  signals: dict[str, Signal] | None = None, method: str = "LSODA",
                  rtol: float = 1e-8, atol: float = 1e-10,
-                 stop: Callable[[np.ndarray], float] | None = None) -> Simulation:
+                 stop: Callable[[np.ndarray], float] | None = None,
+                 feedback: Callable[[float, np.ndarray], np.ndarray] | None = None
+                 ) -> Simulation:
         """Integrate from ``initial`` (named states, others zero) for ``duration`` seconds.
 
         The dependent speeds of ``initial`` are replaced by consistent ones; the dependent
         coordinates must be given consistently by the caller (e.g. the upright pitch).
         ``stop(state)`` ends the simulation early where it crosses zero (then fewer than
-        ``num`` samples are returned).
+        ``num`` samples are returned). ``feedback(t, state)`` gives the model's inputs (model
+        order) in place of their signals: a controller closing the loop.
         """
         names = self.model.state_names
         unknown = set(initial) - set(names)
         if unknown:
             raise ComputationError(f"unknown states {', '.join(sorted(unknown))}")
-        signal = self._signals(signals or {})
+        signal, inputs = self._signals(signals or {}), len(self.model.inputs)
+
+        def extra(t, x):  # inputs (the signals' or the feedback's), then known trajectories
+            values = signal(t)
+            if feedback is not None:
+                values[:inputs] = feedback(t, x)
+            return values
         x0 = np.array([initial.get(name, 0.0) for name in names], dtype=float)
         n = self._n
-        x0[n:] = self.consistent_speeds(x0[:n], x0[n:], signal(0.0))
+        x0[n:] = self.consistent_speeds(x0[:n], x0[n:], extra(0.0, x0))
 
         def rhs(t, x):
-            return self._derivative(x, signal(t))
+            return self._derivative(x, extra(t, x))
 
         events = None
         if stop is not None:
@@ -116,7 +126,7 @@ class Simulator:
         states, times = sol.y.T.copy(), sol.t
         for k in range(len(times)):
             states[k, n:] = self.consistent_speeds(states[k, :n], states[k, n:],
-                                                   signal(times[k]))
+                                                   extra(times[k], states[k]))
         return Simulation(times, states, names)
 
     def simulate_held(self, initial: np.ndarray, times: np.ndarray, held: np.ndarray,
@@ -221,8 +231,10 @@ class CasadiEquations:
     dyn: object
 
 
+@lru_cache(maxsize=8)
 def casadi_equations(model) -> CasadiEquations:
-    """The model's equations in CasADi (``CasadiEquations``)."""
+    """The model's equations in CasADi (``CasadiEquations``), translated once per model
+    object (the simulator's and the linearisation's)."""
     import casadi as ca
 
     t = TIME

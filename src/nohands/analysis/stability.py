@@ -23,8 +23,8 @@ from nohands.analysis.configuration import Constraints
 from nohands.analysis.simulate import casadi_equations, constant_values
 from nohands.errors import InputError
 
-__all__ = ["OSCILLATORY", "Linearization", "StabilityResult", "eigenvalues_vs_speed",
-           "name_modes", "stability"]
+__all__ = ["OSCILLATORY", "Linearization", "StabilityResult", "coupled_states",
+           "eigenvalues_vs_speed", "name_modes", "stability"]
 
 class Linearization:
     """State matrices ``A(v)`` of a model about upright rolling, for given parameter values.
@@ -37,6 +37,7 @@ class Linearization:
         self.model = model
         self.constraints = Constraints(model, values)
         self._jacobians = _jacobians(model)
+        self._zero_r = np.zeros(len(model.inputs) + len(model.known))
         self._constants = constant_values(model, values)
         self._n = self.constraints.n
         self._q_dep, self._q_ind = self.constraints.q_dep, self.constraints.q_ind
@@ -53,9 +54,15 @@ class Linearization:
 
     def full_matrix(self, speed: float) -> np.ndarray:
         """``A`` in all independent coordinates and speeds (``state_names``)."""
+        return self.state_space(speed)[0]
+
+    def state_space(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """``A`` and ``B`` of ``dx/dt = A x + B r`` in all independent coordinates and speeds
+        (``state_names``), ``r`` the model's inputs in model order."""
         q, u = self.operating_point(speed)
-        dyn_q, dyn_u, dyn_ud, vel_q, vel_u, hol_q = (
-            m.full() for m in self._jacobians(q, u, np.zeros(self._n), self._constants))
+        dyn_q, dyn_u, dyn_ud, dyn_r, vel_q, vel_u, hol_q = (
+            m.full() for m in self._jacobians(q, u, np.zeros(self._n), self._zero_r,
+                                              self._constants))
         qi, qd, ui, ud = self._q_ind, self._q_dep, self._u_ind, self._u_dep
         # dq = Tq dq_ind (holonomic); du = Su du_ind + Sq dq (velocity constraints)
         tq = np.zeros((self._n, len(qi)))
@@ -71,13 +78,16 @@ class Linearization:
         mass = dyn_ud @ su
         force_q = dyn_q @ tq + dyn_u @ sq @ tq + dyn_ud @ sq @ tq @ coupling_q
         force_u = dyn_u @ su + dyn_ud @ sq @ tq @ speed_of_q
-        return np.block([[coupling_q, speed_of_q],
-                         [-np.linalg.solve(mass, force_q), -np.linalg.solve(mass, force_u)]])
+        a = np.block([[coupling_q, speed_of_q],
+                      [-np.linalg.solve(mass, force_q), -np.linalg.solve(mass, force_u)]])
+        inputs = dyn_r[:, :len(self.model.inputs)]
+        b = np.vstack([np.zeros((len(qi), inputs.shape[1])), -np.linalg.solve(mass, inputs)])
+        return a, b
 
     def matrix(self, speed: float) -> np.ndarray:
         """``A`` without the decoupled states (see ``states``)."""
         if self._keep is None:
-            self._keep = _coupled_states(self.full_matrix(5.0))
+            self._keep = coupled_states(self.full_matrix(5.0))
         full = self.full_matrix(speed)
         return full[np.ix_(self._keep, self._keep)]
 
@@ -94,20 +104,20 @@ class Linearization:
 
 
 def _jacobians(model):
-    """CasADi function of (q, u, u', p), inputs and known trajectories zero: the Jacobians
-    of Kane's equations in q, u and u', of the velocity constraints in q and u and of the
-    holonomic constraints in q."""
+    """CasADi function of (q, u, u', r, p), called with r = 0 (inputs and known trajectories
+    zero; evaluated there rather than substituted, which took seconds): the Jacobians
+    of Kane's equations in q, u, u' and r (inputs, then known trajectories), of the velocity
+    constraints in q and u and of the holonomic constraints in q."""
     import casadi as ca
 
     e = casadi_equations(model)
-    parts = [(e.dyn, e.q), (e.dyn, e.u), (e.dyn, e.ud), (e.vel, e.q), (e.vel, e.u),
-             (e.hol, e.q)]
-    zero = ca.SX.zeros(e.r.numel())
-    out = [ca.densify(ca.substitute(ca.jacobian(f, x), e.r, zero)) for f, x in parts]
-    return ca.Function("linearisation", [e.q, e.u, e.ud, e.p], out)
+    parts = [(e.dyn, e.q), (e.dyn, e.u), (e.dyn, e.ud), (e.dyn, e.r), (e.vel, e.q),
+             (e.vel, e.u), (e.hol, e.q)]
+    out = [ca.densify(ca.jacobian(f, x)) for f, x in parts]
+    return ca.Function("linearisation", [e.q, e.u, e.ud, e.r, e.p], out)
 
 
-def _coupled_states(a: np.ndarray) -> list[int]:
+def coupled_states(a: np.ndarray) -> list[int]:
     """Indices left after repeatedly removing states nothing depends on or that are constant."""
     keep = list(range(a.shape[0]))
     tol = 1e-9 * max(1.0, float(np.max(np.abs(a))))

@@ -3,9 +3,10 @@
 ``path``: the rear contact moving along the path at the mean speed, heading along it, wheels
 rolling, and the steer and roll of a steady turn of the path's curvature (kinematic steer
 ``atan(w kappa / cos(lambda))``, lean ``atan(v^2 kappa / g)``), rider upright (the thesis'
-"path" guess made kinematically consistent); ``simulated``: forward simulation with zero
-inputs (wind on when present) from the upright start at the mean speed, held after the
-bicycle falls past the roll bound; ``zeros``;
+"path" guess made kinematically consistent); ``simulated``: forward simulation from the
+upright start at the mean speed (wind on when present), the rider's torques from a path
+follower (LQR about upright rolling, ``_path_follower``), states and torques both; held
+after the bicycle falls past the roll bound; ``zeros``;
 ``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
 resampled onto the new time grid by fraction of the duration, its rates scaled by the ratio
 of the durations; ``lifted``: the optimum of the nested simpler model (``nohands.ocp.lifted``:
@@ -29,6 +30,12 @@ PERTURBATION = 0.1  # rad (m for a length): the perturbed guess's largest mode a
 PERTURBATION_TORQUE = 5.0  # N m, at most a quarter of the bound's half-range
 MODES = 3  # raised-cosine modes over the duration: value and slope zero at both ends
 RESCUE = ("lifted", "tightened")  # tried when no start converged (before the fallback)
+# The simulated guess' path follower: Bryson's rule (the largest wanted error of each kind,
+# in m, rad, rad/s or m/s, and N m), and how finely it samples the path.
+FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}
+PATH_SAMPLES = 600
+FOLLOWER_PREVIEW = 0.6  # s: the follower's errors are from the path point this far ahead
+GUESS_RTOL = 1e-5  # a guess' simulation: the saturated torques' kinks make tight ones slow
 
 
 def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, int]]:
@@ -60,7 +67,7 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
     if strategy == "simulated":
         if simulator is None:
             raise ComputationError("the simulated guess needs a simulator")
-        return problem.pack(_simulated_states(problem, simulator), np.zeros((nodes, m)))
+        return problem.pack(*_simulated(problem, simulator))
     if strategy == "previous":
         if previous is None:
             raise InputError("the 'previous' guess needs a stored solution (--previous RUN)")
@@ -171,7 +178,8 @@ def _legs_follow_cranks(problem, states: np.ndarray) -> None:
         states[k, n:] = constraints.speed_map(states[k, :n]) @ speeds[constraints.u_ind]
 
 
-def _simulated_states(problem, simulator) -> np.ndarray:
+def _simulated(problem, simulator) -> tuple[np.ndarray, np.ndarray]:
+    """States and inputs of a forward simulation along the path (``_path_follower``)."""
     names, nodes = problem.state_names, problem.nodes
     speed = problem.path.length / problem.task.duration
     q, u = problem.constraints.upright(speed, problem.upright[names.index("pitch")])
@@ -179,8 +187,10 @@ def _simulated_states(problem, simulator) -> np.ndarray:
     signals = {name: (lambda t, v=values: float(np.interp(t, problem.times, v)))
                for name, values in problem.known.items()}
     roll_limit = problem.bounds.get("roll", (-np.pi / 4, np.pi / 4))[1]
+    control = _path_follower(problem, speed, np.concatenate([q, u]))
     motion = simulator.simulate(start, problem.task.duration, nodes, signals=signals,
-                                stop=lambda x: abs(x[names.index("roll")]) - roll_limit)
+                                stop=lambda x: abs(x[names.index("roll")]) - roll_limit,
+                                feedback=control, rtol=GUESS_RTOL, atol=GUESS_RTOL * 1e-2)
     states = motion.states
     if len(states) < nodes:  # fell: hold the last state, keep rolling along the heading
         last, held = states[-1], np.repeat(states[-1:], nodes - len(states), axis=0)
@@ -189,7 +199,60 @@ def _simulated_states(problem, simulator) -> np.ndarray:
             i = names.index(coordinate)
             held[:, i] = last[i] + last[names.index(f"{coordinate}_rate")] * elapsed
         states = np.vstack([states, held])
-    return states
+    inputs = (np.array([control(t, x) for t, x in zip(problem.times, states, strict=True)])
+              if control is not None else np.zeros((nodes, len(problem.input_names))))
+    return states, inputs
+
+
+def _path_follower(problem, speed: float, upright: np.ndarray):
+    """The rider's torques as linear-quadratic state feedback about upright rolling at
+    ``speed`` (the linearisation's ``A`` and ``B``, Bryson's weights ``FOLLOWER_SCALES``) on
+    the errors from the path: lateral distance and heading from the nearest path point, every
+    other coupled state from upright; clipped to the torques' bounds. None without inputs
+    or where no such feedback exists (docs/tasks.md, "Initial guesses")."""
+    from scipy.linalg import solve_continuous_are
+
+    from nohands.analysis.stability import Linearization, coupled_states
+
+    model, names = problem.model, problem.state_names
+    if not model.inputs:
+        return None
+    linear = Linearization(model, problem.values, upright[names.index("pitch")])
+    a, b = linear.state_space(speed)
+    keep = sorted(set(coupled_states(a)) | {linear.state_names.index(c) for c in ("y", "yaw")})
+    kept = [linear.state_names[i] for i in keep]
+    scales = [FOLLOWER_SCALES["position" if name == "y" else "speed" if name in model.speeds
+                              else "angle"] for name in kept]
+    try:
+        p = solve_continuous_are(a[np.ix_(keep, keep)], b[keep], np.diag(np.power(scales, -2.0)),
+                                 np.eye(b.shape[1]) / FOLLOWER_SCALES["torque"] ** 2)
+    except (ValueError, np.linalg.LinAlgError):  # not stabilisable this way
+        return None
+    gain = b[keep].T @ p * FOLLOWER_SCALES["torque"] ** 2
+    columns = [names.index(name) for name in kept]
+    reference = upright[columns]
+    iy, iyaw = kept.index("y"), kept.index("yaw")
+    position = [names.index("x"), names.index("y")]
+    points = problem.path.sample(PATH_SAMPLES)
+    tangents = np.gradient(points, axis=0)
+    tangents /= np.linalg.norm(tangents, axis=1)[:, None]
+    headings = np.unwrap(np.arctan2(tangents[:, 1], tangents[:, 0]))
+    ahead = round(FOLLOWER_PREVIEW * speed / problem.path.length * (PATH_SAMPLES - 1))
+    bounds = np.array([problem.bounds.get(name, (-np.inf, np.inf))
+                       for name in problem.input_names]).T
+
+    def torques(t, x):
+        offset = x[position] - points
+        k = min(int(np.argmin(np.einsum("ij,ij->i", offset, offset))) + ahead, len(points) - 1)
+        error = x[columns] - reference
+        lateral = tangents[k, 0] * offset[k, 1] - tangents[k, 1] * offset[k, 0]
+        heading = (x[columns[iyaw]] - headings[k] + np.pi) % (2 * np.pi) - np.pi
+        # the path errors capped at their scales: a far path asks no torque beyond them
+        error[iy] = np.clip(lateral, -scales[iy], scales[iy])
+        error[iyaw] = np.clip(heading, -scales[iyaw], scales[iyaw])
+        return np.clip(-gain @ error, bounds[0], bounds[1])
+
+    return torques
 
 
 def _resampled(problem, previous) -> np.ndarray:
