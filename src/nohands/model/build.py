@@ -17,7 +17,7 @@ model's equations stay pickled until first used (``EQUATIONS``): a solve from ca
 needs its names and tables alone, and unpickling the equations takes a third of a second.
 
 The named models (``MODEL_NAMES``, lumped legs) are shipped with the package, derived
-(``SHIPPED``, written by ``scripts/ship_models``, compressed): an empty cache takes its entry
+(``SHIPPED``, written by ``scripts/ship_models.py``, compressed): an empty cache takes its entry
 from there when its key matches, and derives it otherwise (any change to the key's inputs).
 """
 from __future__ import annotations
