@@ -35,7 +35,7 @@ RESCUE = ("lifted", "tightened")  # tried when no start converged (before the fa
 FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}
 PATH_SAMPLES = 600
 FOLLOWER_PREVIEW = 0.6  # s: the follower's errors are from the path point this far ahead
-GUESS_RTOL = 1e-5  # a guess' simulation: the saturated torques' kinks make tight ones slow
+GUESS_RTOL = 1e-4  # a guess' simulation needs no more (the clipped torques make tight ones slow)
 
 
 def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, int]]:
@@ -237,16 +237,24 @@ def _path_follower(problem, speed: float, upright: np.ndarray):
     tangents = np.gradient(points, axis=0)
     tangents /= np.linalg.norm(tangents, axis=1)[:, None]
     headings = np.unwrap(np.arctan2(tangents[:, 1], tangents[:, 0]))
-    ahead = round(FOLLOWER_PREVIEW * speed / problem.path.length * (PATH_SAMPLES - 1))
+    ahead = FOLLOWER_PREVIEW * speed / problem.path.length * (PATH_SAMPLES - 1)
     bounds = np.array([problem.bounds.get(name, (-np.inf, np.inf))
                        for name in problem.input_names]).T
 
+    spacing, samples = problem.path.length / (PATH_SAMPLES - 1), np.arange(PATH_SAMPLES)
+
     def torques(t, x):
         offset = x[position] - points
-        k = min(int(np.argmin(np.einsum("ij,ij->i", offset, offset))) + ahead, len(points) - 1)
+        k = int(np.argmin(np.einsum("ij,ij->i", offset, offset)))
+        # arc position (in samples) of the point ahead, continuous in the state
+        at = min(k + offset[k] @ tangents[k] / spacing + ahead, PATH_SAMPLES - 1.0)
+        point = [np.interp(at, samples, points[:, i]) for i in range(2)]
+        tangent = [np.interp(at, samples, tangents[:, i]) for i in range(2)]
         error = x[columns] - reference
-        lateral = tangents[k, 0] * offset[k, 1] - tangents[k, 1] * offset[k, 0]
-        heading = (x[columns[iyaw]] - headings[k] + np.pi) % (2 * np.pi) - np.pi
+        lateral = (tangent[0] * (x[position[1]] - point[1]) -
+                   tangent[1] * (x[position[0]] - point[0])) / np.hypot(*tangent)
+        heading = (x[columns[iyaw]] - np.interp(at, samples, headings) + np.pi) % (
+            2 * np.pi) - np.pi
         # the path errors capped at their scales: a far path asks no torque beyond them
         error[iy] = np.clip(lateral, -scales[iy], scales[iy])
         error[iyaw] = np.clip(heading, -scales[iyaw], scales[iyaw])
