@@ -207,9 +207,10 @@ def _simulated(problem, simulator) -> tuple[np.ndarray, np.ndarray]:
 def _path_follower(problem, speed: float, upright: np.ndarray):
     """The rider's torques as linear-quadratic state feedback about upright rolling at
     ``speed`` (the linearisation's ``A`` and ``B``, Bryson's weights ``FOLLOWER_SCALES``) on
-    the errors from the path: lateral distance and heading from the nearest path point, every
-    other coupled state from upright; clipped to the torques' bounds. None without inputs
-    or where no such feedback exists (docs/tasks.md, "Initial guesses")."""
+    the errors from the path (lateral distance and heading from the path point
+    ``FOLLOWER_PREVIEW`` ahead of the nearest, capped at their weights) and of every other
+    coupled state from upright; clipped to the torques' bounds. None without inputs or where
+    no such feedback exists (docs/tasks.md, "Initial guesses")."""
     from scipy.linalg import solve_continuous_are
 
     from nohands.analysis.stability import Linearization, coupled_states
@@ -237,11 +238,10 @@ def _path_follower(problem, speed: float, upright: np.ndarray):
     tangents = np.gradient(points, axis=0)
     tangents /= np.linalg.norm(tangents, axis=1)[:, None]
     headings = np.unwrap(np.arctan2(tangents[:, 1], tangents[:, 0]))
-    ahead = FOLLOWER_PREVIEW * speed / problem.path.length * (PATH_SAMPLES - 1)
+    spacing, samples = problem.path.length / (PATH_SAMPLES - 1), np.arange(PATH_SAMPLES)
+    ahead = FOLLOWER_PREVIEW * speed / spacing  # in samples
     bounds = np.array([problem.bounds.get(name, (-np.inf, np.inf))
                        for name in problem.input_names]).T
-
-    spacing, samples = problem.path.length / (PATH_SAMPLES - 1), np.arange(PATH_SAMPLES)
 
     def torques(t, x):
         offset = x[position] - points
@@ -255,7 +255,7 @@ def _path_follower(problem, speed: float, upright: np.ndarray):
                    tangent[1] * (x[position[0]] - point[0])) / np.hypot(*tangent)
         heading = (x[columns[iyaw]] - np.interp(at, samples, headings) + np.pi) % (
             2 * np.pi) - np.pi
-        # the path errors capped at their scales: a far path asks no torque beyond them
+        # capped: a far path asks no more torque than an error of its weight
         error[iy] = np.clip(lateral, -scales[iy], scales[iy])
         error[iyaw] = np.clip(heading, -scales[iyaw], scales[iyaw])
         return np.clip(-gain @ error, bounds[0], bounds[1])
