@@ -93,6 +93,10 @@ def test_rejected_option_and_a_failing_callback():
         nlp.add_option("no_such_option", 1)
     with pytest.raises(TypeError, match="rejects the option tol"):
         nlp.add_option("tol", "tight")
+    with pytest.raises(TypeError, match="rejects the option print_level"):
+        nlp.add_option("print_level", True)
+    nlp.add_option("max_iter", np.int64(50))  # NumPy's numbers as Python's
+    nlp.add_option("tol", np.float64(1e-9))
 
     def fails(x, lagrange, obj_factor):
         raise ZeroDivisionError("in the Hessian")

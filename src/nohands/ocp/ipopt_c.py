@@ -98,10 +98,10 @@ class IpoptNLP:
         if isinstance(value, (str, bytes)):
             accepted = lib.AddIpoptStrOption(
                 self._handle, name, value.encode() if isinstance(value, str) else value)
-        elif isinstance(value, float):
-            accepted = lib.AddIpoptNumOption(self._handle, name, value)
-        elif isinstance(value, int) and not isinstance(value, bool):
-            accepted = lib.AddIpoptIntOption(self._handle, name, value)
+        elif isinstance(value, (float, np.floating)):
+            accepted = lib.AddIpoptNumOption(self._handle, name, float(value))
+        elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            accepted = lib.AddIpoptIntOption(self._handle, name, int(value))
         else:
             accepted = False
         if not accepted:
