@@ -108,6 +108,13 @@ def test_rejected_option_and_a_failing_callback():
     assert _solve(nlp)[1]["status"] == 0
 
 
+def test_wrong_sizes_are_refused():
+    with pytest.raises(ValueError, match="bounds of 4 variables and 2 constraints"):
+        IpoptNLP.__init__(ThroughC.__new__(ThroughC), **{**BOUNDS, "cl": [25.0]})
+    with pytest.raises(ValueError, match="a start of 4 values"):
+        ThroughC().solve(START[:3])
+
+
 def test_intermediate_stops_the_solve():
     nlp = ThroughC()
     nlp.intermediate = lambda alg_mod, iteration, *rest: iteration < 2

@@ -76,6 +76,8 @@ class IpoptNLP:
         lib = _library()
         self._n, self._m = n, m
         self._bounds = [np.ascontiguousarray(b, dtype=float) for b in (lb, ub, cl, cu)]
+        if [b.shape for b in self._bounds] != [(n,), (n,), (m,), (m,)]:
+            raise ValueError(f"bounds of {n} variables and {m} constraints expected")
         self._structures = (self.jacobianstructure(), self.hessianstructure())
         self._callbacks = (_EVAL_F(self._eval_f), _EVAL_G(self._eval_g),
                            _EVAL_F(self._eval_grad_f), _EVAL_JAC_G(self._eval_jac_g),
@@ -115,6 +117,10 @@ class IpoptNLP:
         objective = ctypes.c_double(0.0)
         multipliers = [np.array(v, dtype=float) if v is not None else np.zeros(size)
                        for v, size in ((lagrange, self._m), (zl, self._n), (zu, self._n))]
+        if x.shape != (self._n,) or [v.shape for v in multipliers] != [
+                (self._m,), (self._n,), (self._n,)]:
+            raise ValueError(f"a start of {self._n} values (multipliers of {self._m} "
+                             f"constraints and {self._n} bounds) expected")
         self._exception = None
         status = _library().IpoptSolve(self._handle, _pointer(x), _pointer(g),
                                        ctypes.byref(objective),
