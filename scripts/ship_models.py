@@ -1,4 +1,6 @@
-"""Derive the named models and write them to the package (src/nohands/model/shipped/).
+"""Derive the shipped models and write them to the package (src/nohands/model/shipped/):
+the named models, their crosswind variants (the wind at the saddle) and the bicycle alone
+(hands-free and with a steer torque).
 
 Run: ``.venv/bin/python scripts/ship_models.py`` after any change to what a model's cache key
 covers (the model modules, the components, the SymPy or symbrim version); the test suite
@@ -14,13 +16,25 @@ import time
 from nohands.config import MODEL_NAMES, ModelSpec, parse_model
 from nohands.files import atomic_write
 from nohands.model.build import SHIPPED, build_model, model_cache_key
+from nohands.spec import run_spec
+
+
+def shipped_specs() -> dict[str, ModelSpec]:
+    """The model specs shipped, by a name for the messages."""
+    specs = {name: ModelSpec(rider=parse_model(name)) for name in MODEL_NAMES}
+    for name in MODEL_NAMES:
+        if parse_model(name).joints != ("weld", "weld", "weld"):  # the rigid rider has no input
+            specs[f"{name} crosswind"] = run_spec(model=name, task="crosswind",
+                                                  speed=5.0).model
+    specs["bicycle"] = ModelSpec(rider=None)
+    specs["bicycle with steer torque"] = ModelSpec(rider=None, steer_torque=True)
+    return specs
 
 
 def main() -> int:
     SHIPPED.mkdir(exist_ok=True)
     wanted = set()
-    for name in MODEL_NAMES:
-        spec = ModelSpec(rider=parse_model(name))
+    for name, spec in shipped_specs().items():
         target = SHIPPED / f"{model_cache_key(spec)}.pkl.xz"
         wanted.add(target.name)
         if target.is_file():
@@ -33,7 +47,7 @@ def main() -> int:
               f"{target.stat().st_size / 1e3:.0f} kB ({target.name})")
     for stale in set(p.name for p in SHIPPED.glob("*.pkl.xz")) - wanted:
         (SHIPPED / stale).unlink()
-        print(f"removed {stale} (no named model has this key)")
+        print(f"removed {stale} (no shipped model has this key)")
     return 0
 
 

@@ -1,10 +1,12 @@
 """Every rider layout builds; the CombiJoint, steer spring and cache behave as specified.
 
-The named models come from the package (shipped, derived by scripts/ship_models.py); the
-default run derives Single-Pin again and compares, the slow run every named model."""
+The named models, their crosswind variants and the bicycle alone come from the package
+(shipped, derived by scripts/ship_models.py); the default run derives Single-Pin again and
+compares, the slow run every shipped model."""
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import json
 import lzma
@@ -12,6 +14,7 @@ import pickle
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,18 +233,32 @@ def test_model_cache(tmp_path, monkeypatch, data_path):
     assert build_model(spec).from_cache
 
 
+def _shipped_specs() -> dict[str, ModelSpec]:
+    """The specs scripts/ship_models.py ships (its ``shipped_specs``)."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / "ship_models.py"
+    spec = importlib.util.spec_from_file_location("ship_models", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.shipped_specs()
+
+
+SHIPPED_SPECS = _shipped_specs()
+
+
 def test_named_models_are_shipped():
-    """Each named model is shipped under today's cache key, and nothing else is."""
-    keys = {f"{model_cache_key(ModelSpec(rider=parse_model(n)))}.pkl.xz" for n in MODEL_NAMES}
+    """Each named model, its crosswind variant and the bicycle alone are shipped under
+    today's cache keys, and nothing else is."""
+    assert set(MODEL_NAMES) < set(SHIPPED_SPECS) and "single-pin crosswind" in SHIPPED_SPECS
+    keys = {f"{model_cache_key(spec)}.pkl.xz" for spec in SHIPPED_SPECS.values()}
     assert {p.name for p in SHIPPED.glob("*.pkl.xz")} == keys, (
         "the shipped models are stale: run .venv/bin/python scripts/ship_models.py")
 
 
 @pytest.mark.parametrize("name", [n if n == "single-pin" else
                                   pytest.param(n, marks=pytest.mark.slow)
-                                  for n in sorted(MODEL_NAMES)])
+                                  for n in sorted(SHIPPED_SPECS)])
 def test_shipped_model_is_the_derived_one(name, data_path):
-    spec = ModelSpec(rider=parse_model(name))
+    spec = SHIPPED_SPECS[name]
     derived = build_model(spec, cache=False)
     shipped = pickle.loads(lzma.decompress(
         (SHIPPED / f"{model_cache_key(spec)}.pkl.xz").read_bytes()))
