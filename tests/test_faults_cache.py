@@ -23,10 +23,11 @@ from nohands.files import atomic_write, is_sealed, locked, seal
 SCRIPT = """
 import json
 from nohands.config import ModelSpec
-from nohands.model import build_model
+from nohands.model import build, build_model
 from nohands.analysis import simulate
 from nohands.ocp import exact
 
+build.SHIPPED = build.SHIPPED / "none"  # derived, not taken from the package
 model = build_model(ModelSpec(rider=None))  # the bicycle alone: the smallest model
 namespace = {}
 import numpy as np

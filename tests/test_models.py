@@ -217,6 +217,7 @@ def test_whipple_against_bicycleparameters(models, data_path):
 def test_model_cache(tmp_path, monkeypatch, data_path):
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("NOHANDS_DATA_DIR", str(data_path))
+    monkeypatch.setattr(build, "SHIPPED", tmp_path / "none")  # derived: the cache's own test
     spec = ModelSpec(rider=None)
     first = build_model(spec)
     assert not first.from_cache
