@@ -234,10 +234,8 @@ def _path_follower(problem, speed: float, upright: np.ndarray):
     reference = upright[columns]
     iy, iyaw = kept.index("y"), kept.index("yaw")
     position = [names.index("x"), names.index("y")]
-    points = problem.path.sample(PATH_SAMPLES)
-    tangents = np.gradient(points, axis=0)
-    tangents /= np.linalg.norm(tangents, axis=1)[:, None]
-    headings = np.unwrap(np.arctan2(tangents[:, 1], tangents[:, 0]))
+    points, headings = problem.path.sample(PATH_SAMPLES), problem.path.headings(PATH_SAMPLES)
+    tangents = np.column_stack([np.cos(headings), np.sin(headings)])
     spacing, samples = problem.path.length / (PATH_SAMPLES - 1), np.arange(PATH_SAMPLES)
     ahead = FOLLOWER_PREVIEW * speed / spacing  # in samples
     bounds = np.array([problem.bounds.get(name, (-np.inf, np.inf))
