@@ -8,6 +8,7 @@ fails until the shipped files match the keys. Files of other keys are removed.
 """
 from __future__ import annotations
 
+import argparse
 import lzma
 import pickle
 import sys
@@ -31,7 +32,21 @@ def shipped_specs() -> dict[str, ModelSpec]:
     return specs
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = lambda message: parser.exit(2, f"ship_models: error: {message}\n")
+    parser.parse_args(argv)  # no options: anything given is an error, not ignored
+    try:
+        return _ship()
+    except OSError as exc:  # a folder that cannot be written (not a closed pipe)
+        if exc.filename is None:
+            raise
+        print(f"ship_models: error: cannot write {SHIPPED}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
+
+
+def _ship() -> int:
     SHIPPED.mkdir(exist_ok=True)
     wanted = set()
     for name, spec in shipped_specs().items():

@@ -234,16 +234,30 @@ def test_model_cache(tmp_path, monkeypatch, data_path):
     assert build_model(spec).from_cache
 
 
-def _shipped_specs() -> dict[str, ModelSpec]:
-    """The specs scripts/ship_models.py ships (its ``shipped_specs``)."""
+def _ship_models():
+    """scripts/ship_models.py as a module."""
     path = Path(__file__).resolve().parents[1] / "scripts" / "ship_models.py"
     spec = importlib.util.spec_from_file_location("ship_models", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.shipped_specs()
+    return module
 
 
-SHIPPED_SPECS = _shipped_specs()
+SHIP_MODELS = _ship_models()
+SHIPPED_SPECS = SHIP_MODELS.shipped_specs()
+
+
+def test_ship_models_bad_input(tmp_path, monkeypatch, capsys):
+    """An unknown flag, or a package folder that cannot be made: one line, non-zero exit."""
+    with pytest.raises(SystemExit) as exit_info:
+        SHIP_MODELS.main(["--force"])
+    assert exit_info.value.code == 2
+    (tmp_path / "file").write_text("not a folder")
+    monkeypatch.setattr(SHIP_MODELS, "SHIPPED", tmp_path / "file" / "shipped")
+    assert SHIP_MODELS.main([]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [err[0], err[1]] and "unrecognized arguments: --force" in err[0]
+    assert err[1].startswith("ship_models: error: cannot write ")
 
 
 def test_named_models_are_shipped():
