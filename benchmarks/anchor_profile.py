@@ -78,7 +78,7 @@ def main() -> None:
         cpu = time.process_time() - cpu
         runs.append((attempt.solve_s, {k: list(v) for k, v in log.items()}, attempt, cpu))
     wall, calls, attempt, _ = min(runs, key=lambda r: r[0])
-    print(f"{attempt.iterations} iterations, objective {attempt.objective:.10f}, IPOPT wall "
+    print(f"{attempt.iterations} iterations, objective {attempt.objective:.17g}, IPOPT wall "
           f"{', '.join(f'{r[0]:.3f}' for r in runs)} s (min {wall:.3f} s), process CPU min "
           f"{min(r[3] for r in runs):.3f} s; options {args.option or 'defaults'}\n")
     print("| part | calls per solve | ms per call | s per solve | share of IPOPT time |")

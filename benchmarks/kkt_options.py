@@ -24,9 +24,16 @@ from pathlib import Path
 from plain_matrix import MODELS, NOHANDS
 
 HERE = Path(__file__).resolve().parent
-OPTIONS = {  # name: (mumps_permuting_scaling, mumps_scaling)
-    "ipopt-default": (7, 77), "no-mc64": (0, 77), "scaling-4": (7, 4)}
-BASE = "ipopt-default"
+COMMIT = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                        cwd=HERE).stdout.strip()
+OPTIONS = {  # name: IPOPT options
+    "ipopt-default": {"mumps_permuting_scaling": 7, "mumps_scaling": 77},
+    "no-mc64": {"mumps_permuting_scaling": 0, "mumps_scaling": 77},
+    "scaling-4": {"mumps_permuting_scaling": 7, "mumps_scaling": 4},
+    "fast-step": {"mumps_permuting_scaling": 0, "mumps_scaling": 77,
+                  "fast_step_computation": "yes"}}
+COMPARED = (("no-mc64", "ipopt-default"), ("scaling-4", "ipopt-default"),
+            ("fast-step", "no-mc64"))  # (option set, against)
 
 
 def cells() -> list[tuple[str, str, str | None, str]]:
@@ -38,17 +45,16 @@ def cells() -> list[tuple[str, str, str | None, str]]:
 
 def run(cell, option: str) -> dict:
     model, task, speed, profile = cell
-    permuting, scaling = OPTIONS[option]
     with tempfile.TemporaryDirectory() as out:
         command = [*NOHANDS, "solve", "--model", model, "--task", task,
                    *(["--speed", speed] if speed else []), "--profile", profile, "--json",
                    "-q", "--out", out, "--overwrite",
-                   "--ipopt", f"mumps_permuting_scaling={permuting}",
-                   "--ipopt", f"mumps_scaling={scaling}"]
+                   *(arg for key, value in OPTIONS[option].items()
+                     for arg in ("--ipopt", f"{key}={value}"))]
         start = time.perf_counter()
         done = subprocess.run(command, capture_output=True, text=True)
         row = {"config": option, "cell": f"{profile} {model} {task}", "rc": done.returncode,
-               "wall": time.perf_counter() - start}
+               "wall": time.perf_counter() - start, "commit": COMMIT}
         if done.returncode in (0, 1) and done.stdout.strip():
             data = json.loads(done.stdout)
             row.update({k: data.get(k) for k in ("converged", "hessian", "iterations",
@@ -58,35 +64,49 @@ def run(cell, option: str) -> dict:
     return row
 
 
+def _change(run: dict | None, base: dict | None) -> float:
+    if not (run and base and run.get("converged") and base.get("converged")):
+        return float("nan")
+    return (run["objective"] - base["objective"]) / abs(base["objective"])
+
+
 def table(rows: list[dict]) -> str:
     by: dict[str, dict[str, dict]] = {}
     for r in rows:
         by.setdefault(r["cell"], {})[r["config"]] = r
-    others = [o for o in OPTIONS if o != BASE]
-    lines = ["| cell | " + " | ".join(f"{o}: iterations, objective rel. change, IPOPT [s]"
+    commits = {o: sorted({r.get("commit", "before 4880b74") for r in rows if r["config"] == o})
+               for o in OPTIONS}
+    lines = ["Rows ran at: " + "; ".join(f"{o} {', '.join(c) or '-'}" for o, c in commits.items())
+             + ".", "",
+             "| cell | " + " | ".join(f"{o}: iterations, objective rel. change, IPOPT [s]"
                                       for o in OPTIONS) + " |",
              "|---" * (len(OPTIONS) + 1) + "|"]
-    summary = {o: {"same": 0, "fewer": 0, "more": 0, "other optimum": 0} for o in others}
+    against = dict(COMPARED)
+    summary = {pair: {"same": 0, "fewer": 0, "more": 0, "other optimum": 0,
+                      "not converged": 0} for pair in COMPARED}
     for cell, runs in by.items():
-        base = runs.get(BASE, {})
         parts = []
         for o in OPTIONS:
             r = runs.get(o)
             if not r or not r.get("converged"):
                 parts.append("not converged" if r else "-")
                 continue
-            change = ((r["objective"] - base["objective"]) / abs(base["objective"])
-                      if base.get("converged") else float("nan"))
+            change = _change(r, runs.get(against.get(o, o)))
             parts.append(f"{r['iterations']}, {change:+.1e}, {r['solve_s']:.1f}")
-            if o != BASE and base.get("converged"):
-                key = ("other optimum" if abs(change) > 1e-8 else
-                       "same" if r["iterations"] == base["iterations"] else
-                       "fewer" if r["iterations"] < base["iterations"] else "more")
-                summary[o][key] += 1
+        for option, base in COMPARED:
+            r, b = runs.get(option), runs.get(base)
+            if not (r and b and b.get("converged")):
+                continue
+            change = _change(r, b)
+            key = ("not converged" if not r.get("converged") else
+                   "other optimum" if abs(change) > 1e-8 else
+                   "same" if r["iterations"] == b["iterations"] else
+                   "fewer" if r["iterations"] < b["iterations"] else "more")
+            summary[(option, base)][key] += 1
         lines.append(f"| {cell} | " + " | ".join(parts) + " |")
     lines.append("")
-    lines += [f"- {o} against {BASE}: " + ", ".join(f"{v} {k}" for k, v in s.items())
-              for o, s in summary.items()]
+    lines += [f"- {o} against {b}: " + ", ".join(f"{v} {k}" for k, v in s.items())
+              for (o, b), s in summary.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -128,7 +148,8 @@ def main() -> None:
     (HERE / "kkt_options.md").write_text(
         "# MUMPS options on the plain-command matrix\n\n"
         "`.venv/bin/python benchmarks/kkt_options.py` (docstring). Objective change relative "
-        f"to {BASE}; a change above 1e-8 counts as another optimum.\n\n" + table(rows))
+        "to the option set each is compared against (the summary's pairs); a change above 1e-8 "
+        "counts as another optimum.\n\n" + table(rows))
 
 
 if __name__ == "__main__":
