@@ -3,6 +3,7 @@ the background optimised build, the same bits from both, a failing build not ret
 parallel map driver (the same bits on any thread count)."""
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 
 from nohands.errors import ComputationError, InputError
 from nohands.files import locked
-from nohands.native import compile_mode, library_path, main, threads
+from nohands.native import compile_mode, library_path, main, threads, worker_threads
 from nohands.ocp.buffers import NativeMap
 from nohands.ocp.exact import _key, interval_functions
 
@@ -27,7 +28,9 @@ def test_compile_mode(monkeypatch):
 
 def test_threads(monkeypatch):
     monkeypatch.delenv("NOHANDS_THREADS", raising=False)
-    assert threads() == 1
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 2, 5})
+    assert threads() == 3  # the cores this process may run on
+    assert [worker_threads(n) for n in (1, 2, 3, 8)] == [3, 1, 1, 1]
     monkeypatch.setenv("NOHANDS_THREADS", " 3 ")
     assert threads() == 3
     for bad in ("0", "-1", "two", "1.5", "1e3", "99999"):

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from nohands.cli import main
+from nohands.native import worker_threads
 from nohands.studies.reproduce import _studies
 from nohands.studies.store import FINISHED, LEASE_S, Store, owner_tag
 from nohands.studies.study import case_id, case_options, load_study, make_study, run_study
@@ -71,6 +72,10 @@ def test_local_pool_sweep_and_export(data_path, tmp_path, capsys):
     rows = Store(study.store).rows("pool")
     assert {r["status"] for r in rows} <= set(FINISHED) and len(rows) == 4
     assert all(Path(r["run"], "record.json").is_file() for r in rows)
+    # the two workers share the cores: each evaluates on its share of threads
+    shares = {json.loads(Path(r["run"], "record.json").read_text())["timings"]["threads"]
+              for r in rows}
+    assert shares == {int(os.environ.get("NOHANDS_THREADS") or worker_threads(2))}
     # determinism: a pool worker and this process find the same optimum
     from nohands.ocp import solve
     from nohands.progress import Reporter

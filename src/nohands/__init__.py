@@ -29,6 +29,9 @@ BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
 for _name in BLAS_THREADS:
     os.environ.setdefault(_name, "1")
 del _name
+# The compiled derivatives' OpenMP threads sleep while they wait instead of spinning: on busy
+# cores spinning threads took the cores from each other (docs/tasks.md, "Backends").
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 try:
     __version__ = version("nohands")

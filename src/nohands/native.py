@@ -18,7 +18,7 @@ never results. ``NOHANDS_COMPILE`` chooses (docs/tasks.md, "Backends"):
 
 Every library also holds ``nh_map`` (``MAP_DRIVER``, compiled with OpenMP): it evaluates one
 of the generated functions at many points, split over ``NOHANDS_THREADS`` threads
-(``threads()``, default 1); each point's output is its own, so the thread count changes
+(``threads()``, default the cores); each point's output is its own, so the thread count changes
 times, never results.
 """
 from __future__ import annotations
@@ -36,7 +36,7 @@ from nohands.errors import ComputationError, InputError
 from nohands.files import atomic_write, content_key, is_sealed, locked, seal
 
 __all__ = ["LEVELS", "MAP_DRIVER", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mode",
-           "library_for", "library_path", "threads"]
+           "library_for", "library_path", "threads", "worker_threads"]
 
 MODES = ("auto", "quick", "optimised")
 LEVELS = {"quick": ("-O0",), "optimised": ("-O1",)}
@@ -91,13 +91,21 @@ def compile_mode() -> str:
 
 
 def threads() -> int:
-    """``NOHANDS_THREADS`` (default 1: on a busy machine a parallel call waits for its
-    slowest thread's turn, measured 2-14x slower on two loaded cores); another value than a
-    positive integer is an InputError."""
-    text = os.environ.get("NOHANDS_THREADS", "").strip() or "1"
+    """``NOHANDS_THREADS``: a positive integer, or by default the cores this process may run
+    on (a local sweep's pool shares them among its workers: ``worker_threads``). The threads
+    wait passively (``OMP_WAIT_POLICY``, set by ``nohands``), so busy cores cost little
+    (docs/tasks.md, "Backends"); another value is an InputError."""
+    text = os.environ.get("NOHANDS_THREADS", "").strip()
+    if not text:
+        return len(os.sched_getaffinity(0))
     if not text.isdigit() or not 1 <= int(text) <= 1024:
         raise InputError(f"NOHANDS_THREADS={text!r} is not a thread count (1 to 1024)")
     return int(text)
+
+
+def worker_threads(workers: int) -> int:
+    """The default thread count of each of ``workers`` processes on this process' cores."""
+    return max(1, len(os.sched_getaffinity(0)) // workers)
 
 
 def library_path(stem: Path, level: str) -> Path:

@@ -44,6 +44,7 @@ from pathlib import Path
 from nohands.errors import InputError
 from nohands.files import content_key
 from nohands.interrupts import interrupts_handled
+from nohands.native import worker_threads
 from nohands.spec import option_defaults
 from nohands.studies.store import FINISHED, HEARTBEAT_S, Store
 
@@ -330,10 +331,12 @@ _WORKER = {"parent": 0, "stopping": False, "solving": False, "raised": False}
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _worker_init(parent: int) -> None:
-    """Pool initializer: die with ``parent``, stop on SIGINT/SIGTERM."""
+def _worker_init(parent: int, threads: int) -> None:
+    """Pool initializer: die with ``parent``, stop on SIGINT/SIGTERM, evaluate the
+    derivatives on ``threads`` threads unless ``NOHANDS_THREADS`` says otherwise."""
 
     _WORKER["parent"] = parent
+    os.environ.setdefault("NOHANDS_THREADS", str(threads))
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, _worker_stop)
     if not _die_with_parent():
@@ -551,7 +554,8 @@ def _execute(root: str, todo: dict, workers: int, scheduler: str | None, retry: 
         raise InputError(f"--workers must be at least 1, got {workers}")
     size = min(workers, len(todo))
     pool = ProcessPoolExecutor(max_workers=size, mp_context=get_context("spawn"),
-                               initializer=_worker_init, initargs=(os.getpid(),))
+                               initializer=_worker_init,
+                               initargs=(os.getpid(), worker_threads(size)))
     items, futures = iter(todo.items()), []
     try:
         # the first submits start the workers (spawn): they start ignoring Ctrl-C and SIGTERM
