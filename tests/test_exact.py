@@ -59,12 +59,24 @@ def _matrix(values, structure, shape):
     return sparse.coo_matrix((values, structure), shape=shape).toarray()
 
 
-@pytest.mark.parametrize("method", ["backward-euler",
-                                    pytest.param("midpoint", marks=pytest.mark.slow)])
-def test_same_nlp_as_opty(data_path, method):
-    """At a random point (the midpoint rule: opty's second build, slow; the default run
+@pytest.fixture(scope="module")
+def default_problems(data_path):
+    """Both backends' default-profile lane switch on 60 nodes, shared: opty's problem takes
+    about 20 s to build even with its module cached (SymPy generates its code anew)."""
+    return _problems("default", "backward-euler", 60)
+
+
+@pytest.mark.parametrize("profile, method", [
+    ("default", "backward-euler"),
+    pytest.param("thesis-2025", "backward-euler", marks=pytest.mark.slow),
+    pytest.param("thesis-2025", "midpoint", marks=pytest.mark.slow)])
+def test_same_nlp_as_opty(data_path, request, profile, method):
+    """At a random point. The default run compares the default profile's problem (the one
+    ``test_backends_reach_the_same_optimum`` solves); the slow run the thesis profile's (its
+    own start node and bounds) and the midpoint rule (opty's second build; the default run
     checks it against backward Euler, ``test_midpoint_is_backward_euler_at_the_mean``)."""
-    problems = _problems("thesis-2025", method, 25)
+    problems = (request.getfixturevalue("default_problems") if profile == "default" else
+                _problems(profile, method, 25))
     exact, opty = problems["exact"].nlp, problems["opty"].nlp
     rng = np.random.default_rng(3)
     free = initial_guess(problems["exact"], "path") + 0.05 * rng.standard_normal(
@@ -169,16 +181,17 @@ def test_path_residual_hessian(path):
 
 @pytest.mark.parametrize("profile", ["default",
                                      pytest.param("thesis-2025", marks=pytest.mark.slow)])
-def test_backends_reach_the_same_optimum(data_path, profile):
+def test_backends_reach_the_same_optimum(data_path, request, profile):
     """Both backends pose the same NLP: each converges from the same guess to a feasible
     optimum; the exact backend's optimum has the same objective and constraint residual in
     opty's NLP; opty's optimum, warm-started in the exact backend, stays the optimum to 1e-6.
     (The limited-memory path is chaotic at round-off: a 1e-15 change of the gradient can
     send it to another local optimum, so the two optima are not compared directly.)
-    The thesis profile (200 nodes, ~25 s) is slow; its NLP is compared with opty's in the
-    default run (``test_same_nlp_as_opty``)."""
+    The thesis profile (200 nodes, ~25 s) is slow, like the comparison of its NLP with
+    opty's (``test_same_nlp_as_opty``)."""
     # thesis-2025's reference bounds need a finer grid (test_ocp.py, node 2 test)
-    problems = _problems(profile, "backward-euler", 60 if profile == "default" else 200)
+    problems = (request.getfixturevalue("default_problems") if profile == "default" else
+                _problems(profile, "backward-euler", 200))
     found = {}
     for backend, problem in problems.items():
         free, info = problem.nlp.solve(initial_guess(problem, "path"))

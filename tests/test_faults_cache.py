@@ -3,8 +3,9 @@
 A truncated compiled library crashed the process that loaded it (SIGBUS), a cut-short
 simulator source failed with ``KeyError: 'vel'`` and a cut-short model pickle with an
 unpickling error. The loading runs in a subprocess, so a crash fails the test instead of
-killing pytest. The smallest model (the bicycle alone) is built and its code compiled (quick,
-a few seconds) for real, and really rebuilt after the truncation.
+killing pytest. The smallest model (the bicycle alone, taken from the package first) and its
+code (compiled quick, a few seconds) are really rebuilt after the truncation (the model
+derived).
 """
 from __future__ import annotations
 
@@ -22,12 +23,14 @@ from nohands.files import atomic_write, is_sealed, locked, seal
 
 SCRIPT = """
 import json
+import sys
 from nohands.config import ModelSpec
 from nohands.model import build, build_model
 from nohands.analysis import simulate
 from nohands.ocp import exact
 
-build.SHIPPED = build.SHIPPED / "none"  # derived, not taken from the package
+if sys.argv[1:] == ["derive"]:
+    build.SHIPPED = build.SHIPPED / "none"  # derived, not taken from the package
 model = build_model(ModelSpec(rider=None))  # the bicycle alone: the smallest model
 namespace = {}
 import numpy as np
@@ -40,8 +43,8 @@ print(json.dumps({"model_from_cache": bool(getattr(model, "from_cache", False)),
 """
 
 
-def _load(env: dict) -> dict:
-    result = subprocess.run([sys.executable, "-c", textwrap.dedent(SCRIPT)], env=env,
+def _load(env: dict, *args: str) -> dict:
+    result = subprocess.run([sys.executable, "-c", textwrap.dedent(SCRIPT), *args], env=env,
                             capture_output=True, text=True, timeout=600)
     if result.returncode < 0:
         pytest.fail(f"loading the cache crashed: {signal.Signals(-result.returncode).name}")
@@ -58,14 +61,14 @@ def test_cut_short_entries_are_rebuilt(tmp_path, monkeypatch):
     cache = tmp_path / "cache"
     monkeypatch.setenv("NOHANDS_CACHE_DIR", str(cache))
     monkeypatch.setenv("NOHANDS_COMPILE", "quick")
-    first = _load(dict(os.environ))
+    first = _load(dict(os.environ))  # the model from the package, written to the cache
     assert first["compiled"] and first["simulator"]
     (library,) = (cache / "casadi").glob("*.so")
     entries = [library, *(cache / "simulator").glob("*.py"), *(cache / "models").glob("*.pkl")]
     assert len(entries) == 3
     for path in entries:
         _cut(path)
-    second = _load(dict(os.environ))
+    second = _load(dict(os.environ), "derive")
     assert second["compiled"] and not second["model_from_cache"] and second["simulator"]
     assert second["residual_inputs"] == first["residual_inputs"]
     third = _load(dict(os.environ))  # the rebuilt entries are sealed and used
