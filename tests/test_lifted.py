@@ -2,6 +2,7 @@
 variable name), where it sits in the start order, bad input, a small lifted solve."""
 from __future__ import annotations
 
+import sys
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,6 +15,7 @@ from nohands.errors import InputError
 from nohands.ocp import Reporter, solve
 from nohands.ocp import starts as starts_module
 from nohands.ocp.attempt import Attempt
+from nohands.ocp.guess import SOLVED_FIRST
 from nohands.ocp.lifted import clear_cache, nested_model, nesting, special_case
 from nohands.ocp.solution import Solution
 from nohands.ocp.solve import _Run
@@ -203,9 +205,21 @@ def test_an_interrupted_nested_solve_stops_the_lifted_attempt(data_path, monkeyp
     assert calls == ["single-pin", "single-pin"]  # an interrupted optimum is not kept
 
 
-def test_a_failed_plain_start_is_rescued_by_the_lifted_guess(data_path):
-    """The ones guess fails on Double-Pin (150 exact iterations); the lifted guess (Single-Pin
-    from its path guess) converges with the exact Hessian, so no limited-memory fallback."""
+def test_a_failed_plain_start_is_rescued_by_the_simulated_guess(data_path):
+    """The ones guess fails on Double-Pin (150 exact iterations); the first rescue, the
+    simulated guess, converges with the exact Hessian: no lifted start, no fallback."""
+    result = solve("double-pin", "lane-switch", speed=kmh(14.0), nodes=60, guess="ones",
+                   reporter=QUIET)
+    assert [(s["strategy"], s["converged"], s["hessian"]) for s in result.starts] == [
+        ("ones", False, "exact"), ("simulated", True, "exact")]
+    assert result.converged and result.outcome.strategy == "simulated"
+
+
+def test_a_failed_plain_start_is_rescued_by_the_lifted_guess(data_path, monkeypatch):
+    """The ones guess fails on Double-Pin (150 exact iterations); without the simulated
+    rescue the lifted guess (Single-Pin from its path guess) converges with the exact
+    Hessian, so no limited-memory fallback."""
+    monkeypatch.setattr(sys.modules["nohands.ocp.solve"], "RESCUE", SOLVED_FIRST)
     result = solve("double-pin", "lane-switch", speed=kmh(14.0), nodes=60, guess="ones",
                    reporter=QUIET)
     assert [(s["strategy"], s["converged"], s["hessian"]) for s in result.starts] == [

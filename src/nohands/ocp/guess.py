@@ -22,14 +22,17 @@ import numpy as np
 from nohands.components import LEG_KINDS
 from nohands.errors import ComputationError, InputError
 
-__all__ = ["GUESSES", "RESCUE", "initial_guess", "start_strategies"]
+__all__ = ["GUESSES", "RESCUE", "SOLVED_FIRST", "initial_guess", "start_strategies"]
 
 GUESSES = ("path", "simulated", "zeros", "ones", "random", "perturbed", "previous", "lifted",
            "tightened")
 PERTURBATION = 0.1  # rad (m for a length): the perturbed guess's largest mode amplitude,
 PERTURBATION_TORQUE = 5.0  # N m, at most a quarter of the bound's half-range
 MODES = 3  # raised-cosine modes over the duration: value and slope zero at both ends
-RESCUE = ("lifted", "tightened")  # tried when no start converged (before the fallback)
+SOLVED_FIRST = ("lifted", "tightened")  # guesses that are another problem's optimum
+# Tried in this order when no start converged (before the fallback); the simulated guess
+# first: it costs a simulation, the others a solve of another problem.
+RESCUE = ("simulated", *SOLVED_FIRST)
 # The simulated guess' path follower: Bryson's rule (the largest wanted error of each kind,
 # in m, rad, rad/s or m/s, and N m), and how finely it samples the path.
 FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}

@@ -22,7 +22,7 @@ from nohands import BLAS_THREADS
 from nohands.errors import InputError
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
-from nohands.ocp.guess import RESCUE, initial_guess, start_strategies
+from nohands.ocp.guess import RESCUE, SOLVED_FIRST, initial_guess, start_strategies
 from nohands.ocp.lifted import (
     NestedOptimum,
     cached_optimum,
@@ -153,11 +153,12 @@ class _Run:
 
     def _rescue(self) -> list[tuple[str, int]]:
         """The starts tried when none of ``_starts`` converged and that were not starts
-        already: the lifted guess if the model nests a simpler one, the tightened guess if
-        the task bounds a variable more tightly than the relaxed task."""
+        already: the simulated guess, the lifted guess if the model nests a simpler one, the
+        tightened guess if the task bounds a variable more tightly than the relaxed task."""
         tried = {strategy for strategy, _ in self._starts()}
         rider = self.spec.model.rider
-        available = {"lifted": rider is not None and nested_model(rider) is not None,
+        available = {"simulated": True,
+                     "lifted": rider is not None and nested_model(rider) is not None,
                      "tightened": bool(self._tightened_pairs())}
         return [(strategy, self.spec.solver.seed) for strategy in RESCUE
                 if strategy not in tried and available[strategy]]
@@ -193,7 +194,7 @@ class _Run:
         """A start's free vector; None for a lifted or tightened rescue that found nothing
         to start from (a nested model or a relaxed task that did not converge)."""
         lifted = tightened = None
-        if strategy in RESCUE:  # their solves are not set-up time
+        if strategy in SOLVED_FIRST:  # their solves are not set-up time
             self.timings.setdefault("setup_s", time.perf_counter() - self.started)
             chosen = strategy in {s for s, _ in self._starts()}
             if strategy == "lifted":

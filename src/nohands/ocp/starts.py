@@ -5,9 +5,10 @@ fallback is kept for when no guess converged with the exact Hessian: then guess 
 one whose exact attempt ended nearest to feasible first, until one converges (a failed exact
 solve usually means a poor guess, and the fallback costs far more than the other guesses;
 Triple-Combi, 8 km/h, thesis-2025: the path guess's re-solve failed after 510 s, the simulated
-one's converged in 121 s). Before that fallback, the rescue starts (the ``lifted`` guess, a
-nested simpler model's optimum, when the model has one) are tried with the problem's Hessian:
-they cost one solve of a smaller model, the fallback minutes. See docs/tasks.md ("Backends").
+one's converged in 121 s). Before that fallback, the rescue starts (the ``simulated``
+guess, then the ``lifted`` guess, a nested simpler model's optimum, when the model has one)
+are tried with the problem's Hessian: they cost a simulation or one solve of a smaller
+model, the fallback minutes. See docs/tasks.md ("Backends").
 """
 from __future__ import annotations
 
