@@ -11,7 +11,14 @@ import pytest
 
 from nohands.errors import ComputationError, InputError
 from nohands.files import locked
-from nohands.native import compile_mode, library_path, main, threads, worker_threads
+from nohands.native import (
+    compile_mode,
+    cores,
+    library_path,
+    main,
+    threads,
+    worker_threads,
+)
 from nohands.ocp.buffers import NativeMap
 from nohands.ocp.exact import _key, interval_functions
 
@@ -29,8 +36,25 @@ def test_compile_mode(monkeypatch):
 def test_threads(monkeypatch):
     monkeypatch.delenv("NOHANDS_THREADS", raising=False)
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 2, 5})
+    monkeypatch.setattr("nohands.native._cpu_quota", lambda cgroup: None)
     assert threads() == 3  # the cores this process may run on
     assert [worker_threads(n) for n in (1, 2, 3, 8)] == [3, 1, 1, 1]
+
+
+@pytest.mark.parametrize("files, expected", [
+    ({"cpu.max": "150000 100000\n"}, 2),  # cgroup v2: 1.5 cores -> 2 threads
+    ({"cpu.max": "max 100000\n"}, 6),
+    ({"cpu.max": "50000 100000\n"}, 1),
+    ({"cpu/cpu.cfs_quota_us": "200000\n", "cpu/cpu.cfs_period_us": "100000\n"}, 2),  # v1
+    ({"cpu/cpu.cfs_quota_us": "-1\n", "cpu/cpu.cfs_period_us": "100000\n"}, 6),
+    ({"cpu.max": "garbage"}, 6), ({"cpu.max": "100 0"}, 6), ({}, 6)])
+def test_cores_respect_a_cpu_quota(monkeypatch, tmp_path, files, expected):
+    """A container's CPU quota caps the default thread count below the affinity's cores."""
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(6)))
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    assert cores(tmp_path) == expected
     monkeypatch.setenv("NOHANDS_THREADS", " 3 ")
     assert threads() == 3
     for bad in ("0", "-1", "two", "1.5", "1e3", "99999"):

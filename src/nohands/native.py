@@ -24,6 +24,7 @@ times, never results.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import shutil
 import subprocess
@@ -36,7 +37,7 @@ from nohands.errors import ComputationError, InputError
 from nohands.files import atomic_write, content_key, is_sealed, locked, seal
 
 __all__ = ["LEVELS", "MAP_DRIVER", "MODES", "OPTIMISE_LIMIT_BYTES", "compile_mode",
-           "library_for", "library_path", "threads", "worker_threads"]
+           "cores", "library_for", "library_path", "threads", "worker_threads"]
 
 MODES = ("auto", "quick", "optimised")
 LEVELS = {"quick": ("-O0",), "optimised": ("-O1",)}
@@ -91,13 +92,13 @@ def compile_mode() -> str:
 
 
 def threads() -> int:
-    """``NOHANDS_THREADS``: a positive integer, or by default the cores this process may run
-    on (a local sweep's pool shares them among its workers: ``worker_threads``). The threads
-    wait passively (``OMP_WAIT_POLICY``, set by ``nohands``), so busy cores cost little
-    (docs/tasks.md, "Backends"); another value is an InputError."""
+    """``NOHANDS_THREADS``: a positive integer, or by default the cores this process may use
+    (``cores``; a local sweep's pool shares them among its workers: ``worker_threads``). The
+    threads wait passively (``OMP_WAIT_POLICY``, set by ``nohands``), so busy cores cost
+    little (docs/tasks.md, "Backends"); another value is an InputError."""
     text = os.environ.get("NOHANDS_THREADS", "").strip()
     if not text:
-        return len(os.sched_getaffinity(0))
+        return cores()
     if not text.isdigit() or not 1 <= int(text) <= 1024:
         raise InputError(f"NOHANDS_THREADS={text!r} is not a thread count (1 to 1024)")
     return int(text)
@@ -105,7 +106,35 @@ def threads() -> int:
 
 def worker_threads(workers: int) -> int:
     """The default thread count of each of ``workers`` processes on this process' cores."""
-    return max(1, len(os.sched_getaffinity(0)) // workers)
+    return max(1, cores() // workers)
+
+
+def cores(cgroup: Path = Path("/sys/fs/cgroup")) -> int:
+    """The cores this process may use: its CPU affinity, capped by a CPU quota of its
+    control group (a container's ``--cpus``; cgroup v2 ``cpu.max`` or v1 ``cpu/
+    cpu.cfs_quota_us``), whose threads beyond the quota would wait out each period."""
+    count = len(os.sched_getaffinity(0))
+    quota = _cpu_quota(cgroup)
+    return count if quota is None else max(1, min(count, math.ceil(quota)))
+
+
+def _cpu_quota(cgroup: Path) -> float | None:
+    """The control group's CPU quota in cores, or None if it has none or it cannot be read."""
+    try:
+        quota, period = (cgroup / "cpu.max").read_text().split()[:2]  # v2: "max 100000"
+        if quota == "max":
+            return None
+    except (OSError, ValueError):
+        try:  # v1: -1 for none
+            quota = (cgroup / "cpu" / "cpu.cfs_quota_us").read_text()
+            period = (cgroup / "cpu" / "cpu.cfs_period_us").read_text()
+        except OSError:
+            return None
+    try:
+        quota, period = int(quota), int(period)
+    except ValueError:
+        return None
+    return quota / period if quota > 0 and period > 0 else None
 
 
 def library_path(stem: Path, level: str) -> Path:
