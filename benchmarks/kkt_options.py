@@ -1,4 +1,6 @@
-"""IPOPT's MUMPS options on the plain-command matrix: the same optima, iterations, time.
+"""IPOPT's KKT options on the plain-command matrix: the same optima, iterations, time.
+
+The option sets (``OPTIONS``) are MUMPS' scalings and the step computation's residual check.
 
 Each cell of ``plain_matrix.py`` that converges from the plain command (the no-counter-steer
 turns, the thesis-2025 turns and the default Single-Torso crosswind left out) is run as

@@ -39,6 +39,12 @@ def test_threads(monkeypatch):
     monkeypatch.setattr("nohands.native._cpu_quota", lambda cgroup: None)
     assert threads() == 3  # the cores this process may run on
     assert [worker_threads(n) for n in (1, 2, 3, 8)] == [3, 1, 1, 1]
+    monkeypatch.setenv("NOHANDS_THREADS", " 3 ")
+    assert threads() == 3
+    for bad in ("0", "-1", "two", "1.5", "1e3", "99999"):
+        monkeypatch.setenv("NOHANDS_THREADS", bad)
+        with pytest.raises(InputError, match="is not a thread count"):
+            threads()
 
 
 @pytest.mark.parametrize("files, expected", [
@@ -55,12 +61,6 @@ def test_cores_respect_a_cpu_quota(monkeypatch, tmp_path, files, expected):
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(text)
     assert cores(tmp_path) == expected
-    monkeypatch.setenv("NOHANDS_THREADS", " 3 ")
-    assert threads() == 3
-    for bad in ("0", "-1", "two", "1.5", "1e3", "99999"):
-        monkeypatch.setenv("NOHANDS_THREADS", bad)
-        with pytest.raises(InputError, match="is not a thread count"):
-            threads()
 
 
 def test_native_map_gives_casadis_bits_on_any_thread_count(models):

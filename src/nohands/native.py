@@ -119,22 +119,19 @@ def cores(cgroup: Path = Path("/sys/fs/cgroup")) -> int:
 
 
 def _cpu_quota(cgroup: Path) -> float | None:
-    """The control group's CPU quota in cores, or None if it has none or it cannot be read."""
-    try:
-        quota, period = (cgroup / "cpu.max").read_text().split()[:2]  # v2: "max 100000"
-        if quota == "max":
-            return None
-    except (OSError, ValueError):
-        try:  # v1: -1 for none
-            quota = (cgroup / "cpu" / "cpu.cfs_quota_us").read_text()
-            period = (cgroup / "cpu" / "cpu.cfs_period_us").read_text()
+    """The control group's CPU quota in cores, or None if it has none or it cannot be read
+    (v2: ``cpu.max`` = "QUOTA PERIOD" or "max PERIOD"; v1: the quota -1 for none)."""
+    for files in (("cpu.max",), ("cpu/cpu.cfs_quota_us", "cpu/cpu.cfs_period_us")):
+        try:
+            words = " ".join((cgroup / name).read_text() for name in files).split()
         except OSError:
+            continue
+        try:
+            quota, period = int(words[0]), int(words[1])
+        except (ValueError, IndexError):
             return None
-    try:
-        quota, period = int(quota), int(period)
-    except ValueError:
-        return None
-    return quota / period if quota > 0 and period > 0 else None
+        return quota / period if quota > 0 and period > 0 else None
+    return None
 
 
 def library_path(stem: Path, level: str) -> Path:
