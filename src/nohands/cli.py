@@ -292,7 +292,9 @@ def _add_solve_options(solve: argparse.ArgumentParser) -> None:
                        metavar="K", help="steer spring rate, k > 0 restores, "
                        f"{_bare('stiffness')}{_default('spring')}")
     solve.add_argument("--nodes", type=int, help="collocation nodes (default: 50 per second)")
-    solve.add_argument("--guess", choices=GUESSES, help=f"initial guess{_default('guess')}")
+    solve.add_argument("--guess", choices=GUESSES,
+                       help="initial guess (default: path; coarse for a model with pedalling "
+                       "legs)")
     solve.add_argument("--starts", type=int, metavar="K",
                        help=f"try K initial guesses, keep the best optimum{_default('starts')}")
     solve.add_argument("--seed", type=int,
@@ -937,6 +939,15 @@ def _tightened_note(result, short_only: bool = False) -> str:
             f"relaxed task to the task's bounds, at {bounds} (SI)")
 
 
+def _coarse_note(result) -> str:
+    """What the coarse grids of the reported start reached (record.json has each solve)."""
+    found = next(s["coarse_from"] for s in result.starts if s.get("coarse_from"))
+    grids = ", ".join(f"{level['nodes']} nodes " + ("converged" if level["converged"] else
+                                                    "NOT converged")
+                      for level in found["levels"])
+    return f"from the optimum of the task on coarser grids ({grids})"
+
+
 def _weight_note(outcome) -> str:
     if outcome.calibrated is None:
         return "w_t"
@@ -977,6 +988,8 @@ def _print_solution(result, folder) -> None:
     tightened = _tightened_note(result)
     if tightened:
         rows.append(("start", "tightened", tightened))
+    if outcome.strategy == "coarse":
+        rows.append(("start", "coarse", _coarse_note(result)))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value:>12}  {unit}")

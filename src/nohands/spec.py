@@ -107,7 +107,7 @@ OPTIONS = (
     Option("bounds", dict, None, "bound overrides {name: [lo, hi]}", "SI"),
     Option("wind_point", str, None, "where the task's wind acts: " + ", ".join(FORCE_POINTS)
            + " (default: the task's; the thesis': saddle)"),
-    Option("guess", str, "path", "initial guess"),
+    Option("guess", str, None, "initial guess (default: path; coarse with pedalling legs)"),
     Option("starts", int, 1, "initial guesses tried; the best optimum is kept"),
     Option("seed", int, 0, "seed of random guesses"),
     Option("previous", str, None, "run folder for guess = previous"),
@@ -332,9 +332,10 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
     if rider is None:
         raise InputError("solving needs a rider (hands-free riding is done by the rider)")
     layout: RiderSpec = parse_model(o["model"])
-    from nohands.ocp.guess import GUESSES
+    from nohands.ocp.guess import GUESSES, default_guess
 
-    require_choice("initial guess", o["guess"], GUESSES)
+    if o["guess"] is not None:
+        require_choice("initial guess", o["guess"], GUESSES)
     if o["guess"] == "lifted":
         from nohands.ocp.lifted import require_nested
 
@@ -343,6 +344,12 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
         _check_ipopt(o["ipopt"])
     task = _task(o)
     _check_size(task)
+    if o["guess"] is None:
+        o["guess"] = default_guess(layout, task.nodes)
+    if o["guess"] == "coarse":
+        from nohands.ocp.coarse import require_levels
+
+        require_levels(task.nodes)
     model = ModelSpec(rider=layout, steer_torque=o["steer_torque"],
                       lateral_force=None if task.wind is None else task.wind.load())
     if not layout.actuated and not o["steer_torque"]:

@@ -9,11 +9,13 @@ follower (LQR about upright rolling, ``_path_follower``), states and torques bot
 after the bicycle falls past the roll bound; ``zeros``;
 ``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
 resampled onto the new time grid by fraction of the duration, its rates scaled by the ratio
-of the durations; ``lifted``: the optimum of the nested simpler model (``nohands.ocp.lifted``:
-spherical torso -> pin torso, combi seat -> pin seat, else the most distal pin welded) on the
-same task, mapped by variable name, the richer model's extra variables zero. With pedalling
-legs the path guess and a previous solution without legs (the lumped model's) get the legs'
-coordinates and speeds solved node by node for the cranks' angle.
+of the durations; ``coarse``: the task's optimum on a third of the nodes, resampled the
+same way (``nohands.ocp.coarse``); ``lifted``: the optimum of the nested simpler model
+(``nohands.ocp.lifted``: spherical torso -> pin torso, combi seat -> pin seat, else the
+most distal pin welded) on the same task, mapped by variable name, the richer model's extra
+variables zero. With pedalling legs the path guess and a previous solution without legs (the
+lumped model's) get the legs' coordinates and speeds solved node by node for the cranks'
+angle.
 """
 from __future__ import annotations
 
@@ -22,16 +24,18 @@ import numpy as np
 from nohands.components import LEG_KINDS
 from nohands.errors import ComputationError, InputError
 
-__all__ = ["GUESSES", "RESCUE", "SOLVED_FIRST", "initial_guess", "start_strategies"]
+__all__ = ["GUESSES", "RESCUE", "SOLVED_FIRST", "default_guess", "initial_guess",
+           "start_strategies"]
 
-GUESSES = ("path", "simulated", "zeros", "ones", "random", "perturbed", "previous", "lifted",
-           "tightened")
+GUESSES = ("path", "simulated", "zeros", "ones", "random", "perturbed", "previous", "coarse",
+           "lifted", "tightened")
 PERTURBATION = 0.1  # rad (m for a length): the perturbed guess's largest mode amplitude,
 PERTURBATION_TORQUE = 5.0  # N m, at most a quarter of the bound's half-range
 MODES = 3  # raised-cosine modes over the duration: value and slope zero at both ends
-SOLVED_FIRST = ("lifted", "tightened")  # guesses that are another problem's optimum
+SOLVED_FIRST = ("coarse", "lifted", "tightened")  # guesses that are another problem's optimum
 # Tried in this order when no start converged (before the fallback); the simulated guess
-# first: it costs a simulation, the others a solve of another problem.
+# first: it costs a simulation, the others a solve of another problem (the coarse grid's a
+# third of this one's).
 RESCUE = ("simulated", *SOLVED_FIRST)
 # The simulated guess' path follower: Bryson's rule (the largest wanted error of each kind,
 # in m, rad, rad/s or m/s, and N m), and how finely it samples the path.
@@ -39,6 +43,17 @@ FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}
 PATH_SAMPLES = 600
 FOLLOWER_PREVIEW = 0.6  # s: the follower's errors are from the path point this far ahead
 GUESS_RTOL = 1e-4  # a guess' simulation needs no more (the clipped torques make tight ones slow)
+
+
+def default_guess(rider, nodes: int) -> str:
+    """The start of a run of ``nodes`` that names none: ``path``, or ``coarse`` for a rider
+    with pedalling legs on a grid that has coarse ones (from the path guess their lane
+    switch's exact Hessian fails on 132 and 396 nodes, from the coarse grids it converges:
+    ``nohands.ocp.coarse``)."""
+    from nohands.ocp.coarse import coarse_levels
+
+    legs = rider is not None and rider.legs == "pedalling"
+    return "coarse" if legs and coarse_levels(nodes) else "path"
 
 
 def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, int]]:
@@ -51,10 +66,11 @@ def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, i
 
 
 def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
-                  simulator=None, lifted=None, tightened=None) -> np.ndarray:
+                  simulator=None, lifted=None, tightened=None, coarse=None) -> np.ndarray:
     """Free vector for ``problem`` from a guess ``strategy`` (``lifted``: the nested model's
     optimum, a ``nohands.ocp.lifted.NestedOptimum``; ``tightened``: the free vector the
-    bound continuation ended on, ``nohands.ocp.tightened``)."""
+    bound continuation ended on, ``nohands.ocp.tightened``; ``coarse``: the coarse grid's
+    optimum, a ``nohands.ocp.coarse.CoarseOptimum``)."""
     nodes, m = problem.nodes, len(problem.input_names)
     if strategy == "zeros":
         return np.zeros(problem.nlp_size)
@@ -75,6 +91,10 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
         if previous is None:
             raise InputError("the 'previous' guess needs a stored solution (--previous RUN)")
         return _resampled(problem, previous)
+    if strategy == "coarse":
+        if coarse is None:
+            raise InputError("the 'coarse' guess needs the coarse grid's optimum")
+        return _resampled(problem, coarse)
     if strategy == "lifted":
         if lifted is None:
             raise InputError("the 'lifted' guess needs the nested model's optimum")

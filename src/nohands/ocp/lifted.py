@@ -111,15 +111,15 @@ class NestedOptimum:
 def nested_spec(spec, layout: RiderSpec):
     """``spec`` (a RunSpec) for the nested rider ``layout``: same task, subject, solver and
     objective weights; the default guess, no calibration, no previous run."""
-    from nohands.spec import option_defaults
+    from nohands.ocp.guess import default_guess
 
-    default_guess = option_defaults()["guess"]
     options = {k: v for k, v in spec.options if k not in ("rms", "guess", "previous")}
     options["model"] = layout.name
     return dataclasses.replace(
         spec, model=dataclasses.replace(spec.model, rider=layout),
         objective=dataclasses.replace(spec.objective, target_rms=None),
-        solver=dataclasses.replace(spec.solver, guess=default_guess), previous=None,
+        solver=dataclasses.replace(spec.solver, guess=default_guess(layout, spec.task.nodes)),
+        previous=None,
         options=tuple(sorted(options.items())))
 
 

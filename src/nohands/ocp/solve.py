@@ -22,6 +22,7 @@ from nohands import BLAS_THREADS
 from nohands.errors import InputError
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
+from nohands.ocp.coarse import CoarseOptimum, coarse_levels, coarse_optimum
 from nohands.ocp.guess import RESCUE, SOLVED_FIRST, initial_guess, start_strategies
 from nohands.ocp.lifted import (
     NestedOptimum,
@@ -71,6 +72,7 @@ class _Run:
         self.previous = None
         self._lifted: NestedOptimum | None = None
         self._tightening: Tightening | None = None
+        self._coarse: CoarseOptimum | None = None
 
     def solve(self) -> Solution:
         self._build()
@@ -153,11 +155,13 @@ class _Run:
 
     def _rescue(self) -> list[tuple[str, int]]:
         """The starts tried when none of ``_starts`` converged and that were not starts
-        already: the simulated guess, the lifted guess if the model nests a simpler one, the
-        tightened guess if the task bounds a variable more tightly than the relaxed task."""
+        already: the simulated guess, the coarse guess if the grid has enough nodes, the
+        lifted guess if the model nests a simpler one, the tightened guess if the task bounds
+        a variable more tightly than the relaxed task."""
         tried = {strategy for strategy, _ in self._starts()}
         rider = self.spec.model.rider
         available = {"simulated": True,
+                     "coarse": bool(coarse_levels(self.spec.task.nodes)),
                      "lifted": rider is not None and nested_model(rider) is not None,
                      "tightened": bool(self._tightened_pairs())}
         return [(strategy, self.spec.solver.seed) for strategy in RESCUE
@@ -191,13 +195,17 @@ class _Run:
         return self.fallback
 
     def _guess(self, strategy: str, seed: int) -> np.ndarray | None:
-        """A start's free vector; None for a lifted or tightened rescue that found nothing
-        to start from (a nested model or a relaxed task that did not converge)."""
-        lifted = tightened = None
+        """A start's free vector; None for a coarse, lifted or tightened rescue that found
+        nothing to start from (a coarse grid, a nested model or a relaxed task that did not
+        converge)."""
+        lifted = tightened = coarse = None
         if strategy in SOLVED_FIRST:  # their solves are not set-up time
             self.timings.setdefault("setup_s", time.perf_counter() - self.started)
             chosen = strategy in {s for s, _ in self._starts()}
-            if strategy == "lifted":
+            if strategy == "coarse":
+                coarse = self.coarse()
+                found = coarse.summary["converged"] or coarse.interrupted
+            elif strategy == "lifted":
                 lifted = self.lifted(full=chosen and self.fallback)
                 found = lifted.summary["converged"] or lifted.interrupted
             else:
@@ -207,7 +215,7 @@ class _Run:
                 return None
         guess = initial_guess(self.problem, strategy, seed, self.previous,
                               self.simulator() if strategy == "simulated" else None, lifted,
-                              tightened)
+                              tightened, coarse)
         self.timings.setdefault("setup_s", time.perf_counter() - self.started)
         return guess
 
@@ -237,6 +245,22 @@ class _Run:
             if self._lifted.interrupted:  # stop this solve too, at its first iteration
                 self.problem.stop_requested = True
         return self._lifted
+
+    def coarse(self) -> CoarseOptimum:
+        """The task's optimum on the coarse grids (``nohands.ocp.coarse``), solved on first
+        use."""
+        if self._coarse is None:
+            mark = time.perf_counter()
+            weights = self.spec.objective.weight_map
+            self._coarse = coarse_optimum(
+                self.spec.task, self._make_problem,
+                lambda problem, found: initial_guess(problem, "path") if found is None else
+                initial_guess(problem, "coarse", coarse=found),
+                lambda problem, free: run_ipopt(problem, free, weights), self.reporter.stage)
+            self.timings["coarse_s"] = time.perf_counter() - mark
+            if self._coarse.interrupted:
+                self.problem.stop_requested = True
+        return self._coarse
 
     def tightening(self) -> Tightening:
         """The bound continuation from the relaxed task (``nohands.ocp.tightened``), run on
@@ -273,6 +297,8 @@ class _Run:
             attempt = replace(attempt, lifted_from=dict(self._lifted.summary))
         if attempt.strategy == "tightened" and self._tightening is not None:
             attempt = replace(attempt, tightened_from=self._tightening.summary)
+        if attempt.strategy == "coarse" and self._coarse is not None:
+            attempt = replace(attempt, coarse_from=dict(self._coarse.summary))
         return with_metrics(self.problem, attempt, self._measure)
 
     def _calibrated(self, best: Attempt, attempts: list[Attempt]

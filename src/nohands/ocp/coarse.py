@@ -1,0 +1,96 @@
+"""The ``coarse`` start: the task solved on coarser grids first (mesh continuation).
+
+From the path guess, a fine grid's NLP can wander where the same task on fewer nodes
+converges: the pedalling legs' lane switch at 14 km/h (double-combi, w_t 100) ends its 150
+exact-Hessian iterations at infeasibility 58 on 396 nodes (and above 1 on 132), converges in
+19 on 44, from that optimum in 20 on 132 and from that one in 13 on the 396
+(docs/tasks.md, "Initial guesses"). This start solves the task on grids of a third of the
+nodes of the next finer one, coarsest first (at least ``MIN_NODES``: 396 -> 44, 132): the
+coarsest from the path guess, each finer one from the coarser optimum resampled by fraction
+of the duration (as the ``previous`` guess is), all with the problem's own Hessian and
+weights (no limited-memory fallback), until one fails; the finest converged optimum,
+resampled, starts the task itself. Its record (each grid's nodes, status, iterations,
+objective) says what each reached.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from nohands.errors import InputError
+
+__all__ = ["COARSENING", "MIN_NODES", "CoarseOptimum", "coarse_levels", "coarse_optimum",
+           "require_levels"]
+
+COARSENING = 3  # nodes of a grid per node of the next coarser one
+MIN_NODES = 30  # a coarser grid resolves the lane switch's manoeuvre too poorly to help
+
+
+def coarse_levels(nodes: int) -> list[int]:
+    """The coarse grids' node counts for a task of ``nodes``, coarsest first: ``nodes``
+    divided by COARSENING, its square, ..., while at least MIN_NODES ([] if none)."""
+    levels, coarse = [], nodes // COARSENING
+    while coarse >= MIN_NODES:
+        levels.insert(0, coarse)
+        coarse //= COARSENING
+    return levels
+
+
+def require_levels(nodes: int) -> list[int]:
+    """``coarse_levels(nodes)``, or an InputError if there is no coarse grid."""
+    levels = coarse_levels(nodes)
+    if not levels:
+        raise InputError(f"the coarse guess needs at least {COARSENING * MIN_NODES} nodes "
+                         f"(a coarse grid of {MIN_NODES}); the task has {nodes}")
+    return levels
+
+
+@dataclass(frozen=True)
+class CoarseOptimum:
+    """The finest converged coarse grid's end point (the fields the resampling reads; the
+    coarsest grid's if none converged) and the record of every grid's solve."""
+
+    times: np.ndarray
+    states: np.ndarray
+    state_names: tuple[str, ...]
+    inputs: np.ndarray
+    input_names: tuple[str, ...]
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def interrupted(self) -> bool:
+        return any(level["interrupted"] for level in self.summary["levels"])
+
+
+def coarse_optimum(task, make_problem: Callable, guess: Callable, solve: Callable,
+                   report: Callable[[str], None]) -> CoarseOptimum:
+    """``task`` solved on its coarse grids, coarsest first, each from the one before
+    (``guess(problem, None)`` the coarsest's first free vector, ``guess(problem, optimum)``
+    the next one's from a ``CoarseOptimum``), until one fails: ``make_problem(task)`` builds
+    a problem and ``solve(problem, free)`` gives an ``Attempt``; ``report`` gets a line per
+    grid."""
+    records, found = [], None
+    for nodes in require_levels(task.nodes):
+        problem = make_problem(dataclasses.replace(task, nodes=nodes))
+        attempt = solve(problem, guess(problem, found))
+        records.append({"nodes": nodes, "converged": attempt.converged,
+                        "status_message": attempt.status_message,
+                        "iterations": attempt.iterations, "objective": attempt.objective,
+                        "infeasibility": attempt.infeasibility, "solve_s": attempt.solve_s,
+                        "interrupted": attempt.interrupted})
+        state = "converged" if attempt.converged else "NOT converged"
+        report(f"  coarse guess, {nodes} nodes: {state} ({attempt.iterations} iterations, "
+               f"objective {attempt.objective:.6g})")
+        if attempt.converged or found is None:
+            states, inputs = problem.unpack(attempt.free)
+            found = CoarseOptimum(problem.times, states, tuple(problem.state_names), inputs,
+                                  tuple(problem.input_names))
+        if not attempt.converged or attempt.interrupted:
+            break
+    converged = [r for r in records if r["converged"]]
+    summary = {"levels": records, "converged": bool(converged),
+               "nodes": converged[-1]["nodes"] if converged else None}
+    return dataclasses.replace(found, summary=summary)
