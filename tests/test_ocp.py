@@ -3,6 +3,7 @@ target, every guess strategy runs, limits and bad input are reported."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,8 +14,16 @@ from nohands.config import ModelSpec, PathSpec, SolverSpec, parse_model
 from nohands.errors import InputError
 from nohands.model import build_model
 from nohands.ocp import Reporter, make_task, solve
+from nohands.ocp import calibrate as calibration_module
 from nohands.ocp.attempt import Attempt
-from nohands.ocp.calibrate import MAX_CALIBRATION_SOLVES, RMS_AIM, RMS_TOLERANCE, _at_floor
+from nohands.ocp.calibrate import (
+    MAX_CALIBRATION_SOLVES,
+    MAX_HALVINGS,
+    RMS_AIM,
+    RMS_TOLERANCE,
+    _at_floor,
+    calibrate,
+)
 from nohands.ocp.guess import GUESSES, initial_guess
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.paths import make_path
@@ -140,6 +149,82 @@ def test_calibration_stops_at_an_rms_floor():
     # Triple-Pin, same speed: flat over one decade, then falling; reached 0.10 at w_t 1.8e4
     assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191), (1e4, 0.1073)), "tracking", target)
     assert not _at_floor(history((1e2, 0.1194), (1e3, 0.1191)), "tracking", target)
+    # the same floor reached in half decades (after a failed step): still two decades
+    halves = [(10.0 ** (4.0 + k / 2), r) for k, r in
+              enumerate((0.1062, 0.1062, 0.1062, 0.1061, 0.1060))]
+    assert _at_floor(history(*halves), "tracking", target)
+    assert not _at_floor(history(*halves[1:]), "tracking", target)  # 1.5 decades
+
+
+def _fake_search(monkeypatch, rms, converges, first=100.0, target=0.10):
+    """Calibrate with a fake IPOPT: ``rms(w)`` the RMS at weight w, ``converges(w, warm)``
+    whether the solve at w warm-started from weight ``warm`` converges; returns the
+    calibration and the (warm, weight) of every solve."""
+    solves = []
+
+    def attempt(weight, converged):
+        return Attempt(np.zeros(1), 0 if converged else -1, "", 0.0, 0.0, 1, "exact", 0.0,
+                       False, {"tracking": weight})
+
+    def run_ipopt(problem, free, weights, warm):
+        solves.append((warm.weights["tracking"], weights["tracking"]))
+        return attempt(weights["tracking"], converges(weights["tracking"],
+                                                      warm.weights["tracking"]))
+
+    def finish(a):
+        return replace(a, metrics={"rms_m": rms(a.weights["tracking"])})
+
+    monkeypatch.setattr(calibration_module, "run_ipopt", run_ipopt)
+    result = calibrate(None, finish(attempt(first, True)), target, finish, QUIET)
+    return result, solves
+
+
+def _decades(a, b):
+    return abs(np.log10(b / a))
+
+
+def test_a_failed_calibration_step_is_halved_not_the_end(monkeypatch):
+    # the RMS reaches 0.10 at w_t 7; a solve more than 0.6 decades from its warm start fails
+    result, solves = _fake_search(monkeypatch, lambda w: 0.10 * (w / 7.0) ** -0.3,
+                                  lambda w, warm: _decades(w, warm) <= 0.6)
+    weights = [a.weights["tracking"] for a in result.history]
+    assert [a.converged for a in result.history[:3]] == [True, False, True]
+    assert weights[:2] == [100.0, 10.0]
+    assert weights[2] == pytest.approx(10.0 ** 1.5)  # half way from 100 to the failed 10
+    assert all(a.converged for a in result.history[2:])
+    # every solve after the failure warm-starts from a converged one at most half a decade off
+    converged = {a.weights["tracking"] for a in result.history if a.converged}
+    assert all(warm in converged and _decades(warm, w) <= 0.5 + 1e-12
+               for warm, w in solves[1:])
+    assert any(w == pytest.approx(10.0) for _, w in solves[2:])  # the failed weight, reached
+    assert result.reached and abs(result.best.metrics["rms_m"] - 0.10) <= RMS_AIM
+    assert result.best.weights["tracking"] == pytest.approx(7.0, rel=0.02)
+    assert len(result.history) < MAX_CALIBRATION_SOLVES
+
+
+def test_calibration_stops_after_its_halvings(monkeypatch):
+    # nothing converges beyond the start: each failure halves the step, then the search ends
+    result, solves = _fake_search(monkeypatch, lambda w: 0.10 * (w / 7.0) ** -0.3,
+                                  lambda w, warm: False)
+    assert len(result.history) == 2 + MAX_HALVINGS
+    assert [a.converged for a in result.history] == [True] + [False] * (1 + MAX_HALVINGS)
+    assert all(warm == 100.0 for warm, _ in solves)
+    assert [_decades(100.0, w) for _, w in solves] == pytest.approx(
+        [0.5 ** k for k in range(MAX_HALVINGS + 1)])
+    assert not result.reached and result.best is result.history[0]
+
+
+def test_calibration_in_short_steps_stops_at_the_solve_cap(monkeypatch):
+    # steps over 0.2 decades fail, so the search goes on in 1/8 decades; the target (w_t 0.5)
+    # is more solves away than the cap allows
+    result, solves = _fake_search(monkeypatch, lambda w: 0.10 * (w / 0.5) ** -0.3,
+                                  lambda w, warm: _decades(w, warm) <= 0.2)
+    assert len(result.history) == MAX_CALIBRATION_SOLVES
+    assert [a.converged for a in result.history[:5]] == [True, False, False, False, True]
+    assert [_decades(warm, w) for warm, w in solves[4:]] == pytest.approx(
+        [0.125] * (MAX_CALIBRATION_SOLVES - 5))
+    assert not result.reached
+    assert result.best is max(result.history, key=lambda a: a.metrics["rms_m"])  # nearest
 
 
 def test_limited_memory_fallback_only_when_no_start_converges(data_path):

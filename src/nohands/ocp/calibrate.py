@@ -3,8 +3,12 @@
 The thesis tuned w_t by hand until RMS = 0.10 m; here a search on log(weight) does it:
 factors of 10 until the target is bracketed, then the Illinois variant of regula falsi on
 log RMS against log weight. Each solve warm-starts from the converged solve nearest in
-weight; a solve that does not converge ends the search (no limited-memory re-solve: on the
-thesis lane switches those cost 100 s each, at w_t >= 1e5, and none reached the target).
+weight. The search is a continuation: a solve that does not converge does not end it; the
+next solve goes half as far in log weight from the converged solve nearest the failed weight
+towards it, and every later step from a converged solve is at most that long (up to
+MAX_HALVINGS halvings, 1/8 of a decade; a failure at that length ends the search). Failed
+solves stay in the history (not converged), in order. No limited-memory re-solve: on the
+thesis lane switches those cost 100 s each, at w_t >= 1e5, and none reached the target.
 The search also stops at an RMS floor: when two decades of weight, all still too loose, took
 log RMS less than RMS_FLOOR_PROGRESS of the remaining way (the RMS is then limited by
 longitudinal lag, which the objective does not see). See docs/tasks.md ("Calibration").
@@ -18,18 +22,22 @@ import numpy as np
 
 from nohands.ocp.attempt import Attempt, run_ipopt
 
-__all__ = ["RMS_AIM", "RMS_TOLERANCE", "Calibration", "calibrate"]
+__all__ = ["MAX_HALVINGS", "RMS_AIM", "RMS_TOLERANCE", "Calibration", "calibrate"]
 
 RMS_TOLERANCE = 0.003  # m, the accepted band around the target
 RMS_AIM = 0.0005  # m, how close the search keeps trying to get within the band
-MAX_CALIBRATION_SOLVES = 12
+MAX_HALVINGS = 3  # failed steps halved at most this often: down to 1/8 of a decade
+# twelve solves for the search itself (the first included), one more per failed step
+MAX_CALIBRATION_SOLVES = 12 + MAX_HALVINGS
 RMS_FLOOR_PROGRESS = 0.25
+DECADE = float(np.log(10.0))
 
 
 @dataclass(frozen=True)
 class Calibration:
-    """The chosen attempt, every attempt of the search in order (the first is the start) and
-    whether the chosen one is within RMS_TOLERANCE of the target."""
+    """The chosen attempt, every attempt of the search in order (the first is the start;
+    steps that did not converge included) and whether the chosen one is within
+    RMS_TOLERANCE of the target."""
 
     best: Attempt
     history: tuple[Attempt, ...]
@@ -47,16 +55,20 @@ def _residual(attempt: Attempt, target: float) -> float:
 
 
 def _at_floor(loose: list[Attempt], name: str, target: float) -> bool:
-    decades = sorted(loose, key=lambda a: a.weights[name])[-3:]
-    if len(decades) < 3 or decades[-1].weights[name] < 99.0 * decades[0].weights[name]:
+    """Whether the most weight tried, and the most at least two decades below it, all too
+    loose, closed less than RMS_FLOOR_PROGRESS of the way still to go."""
+    top = max(loose, key=lambda a: a.weights[name])
+    below = [a for a in loose if 99.0 * a.weights[name] <= top.weights[name]]
+    if not below:
         return False
-    return (_residual(decades[0], target) - _residual(decades[-1], target) <
-            RMS_FLOOR_PROGRESS * _residual(decades[-1], target))
+    base = max(below, key=lambda a: a.weights[name])
+    return (_residual(base, target) - _residual(top, target) <
+            RMS_FLOOR_PROGRESS * _residual(top, target))
 
 
 def _next_weight(history: list[Attempt], name: str, target: float,
                  bracket: list | None) -> tuple[float | None, list | None]:
-    """The weight to try next (None: stop) and the bracket on (log weight, residual)."""
+    """The weight to aim at next (None: stop) and the bracket on (log weight, residual)."""
     usable = [a for a in history if a.converged]
     loose = [a for a in usable if a.metrics["rms_m"] > target]
     tight = [a for a in usable if a.metrics["rms_m"] < target]
@@ -74,22 +86,47 @@ def _next_weight(history: list[Attempt], name: str, target: float,
     return float(np.exp(a - fa * (b - a) / (fb - fa))), bracket
 
 
+def _nearest(history: list[Attempt], name: str, weight: float) -> Attempt:
+    """The converged attempt nearest ``weight`` in log weight (the first of equals)."""
+    return min((a for a in history if a.converged),
+               key=lambda a: abs(np.log(a.weights[name] / weight)))
+
+
+def _toward(history: list[Attempt], name: str, aim: float, step: float) -> float:
+    """``aim``, or the weight ``step`` (log) from the converged attempt nearest it towards it."""
+    base = _nearest(history, name, aim).weights[name]
+    way = float(np.log(aim / base))
+    return aim if abs(way) <= step else float(base * np.exp(np.copysign(step, way)))
+
+
 def calibrate(problem, first: Attempt, target: float, finish: Callable[[Attempt], Attempt],
               reporter, name: str = "tracking") -> Calibration:
     """Search the weight ``name`` from the attempt ``first`` (with metrics) until the thesis
     RMS is within RMS_AIM of ``target`` [m]; ``finish`` adds metrics to an attempt."""
     history, bracket, kept = [first], None, None
+    step, halvings = np.inf, 0  # the longest step (log weight) from a converged attempt
     reporter.stage(_line(first, name))
     while not any(_good(a, target, RMS_AIM) for a in history) and \
             len(history) < MAX_CALIBRATION_SOLVES:
-        if history[-1].interrupted or not history[-1].converged:
+        last = history[-1]
+        if last.interrupted or not any(a.converged for a in history):
             break
-        weight, bracket = _next_weight(history, name, target, bracket)
-        if weight is None:
-            reporter.stage("  the RMS no longer falls with the weight: calibration stops")
-            break
-        nearest = min((a for a in history if a.converged), key=lambda a: abs(np.log(
-            a.weights[name] / weight)))
+        if last.converged:
+            aim, bracket = _next_weight(history, name, target, bracket)
+            if aim is None:
+                reporter.stage("  the RMS no longer falls with the weight: calibration stops")
+                break
+        else:
+            if halvings == MAX_HALVINGS:
+                reporter.stage(f"  not converged after {MAX_HALVINGS} halvings of the step: "
+                               "calibration stops")
+                break
+            aim, halvings = last.weights[name], halvings + 1
+            step = min(step, abs(float(np.log(
+                aim / _nearest(history, name, aim).weights[name])))) / 2.0
+            reporter.stage(f"  not converged: half the step, {step / DECADE:.3g} decades")
+        weight = _toward(history, name, aim, step)
+        nearest = _nearest(history, name, weight)
         point = finish(replace(run_ipopt(problem, nearest.free, {**nearest.weights,
                                                                  name: weight}, warm=nearest),
                                strategy=nearest.strategy, seed=nearest.seed))
