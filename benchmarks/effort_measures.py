@@ -10,8 +10,13 @@ go to a JSON-lines file (one line per cell; cells already there are skipped, so 
 interrupted run resumes) and the table to a Markdown file.
 
 Run: ``nice -n 10 .venv/bin/python benchmarks/effort_measures.py [--only TEXT] [--max-iter
-N]`` (writes benchmarks/effort_measures.jsonl and benchmarks/effort_measures.md); the recorded
-result: ``--only "torque "``, ``--only torque-rate`` and ``--only "work "``.
+N] [--redo] [--keep DIR]`` (writes benchmarks/effort_measures.jsonl and
+benchmarks/effort_measures.md); the recorded result: ``--only "torque "``, ``--only
+torque-rate`` and ``--only "work "`` on 2026-12-18, then cells re-run with ``--redo --only
+"MEASURE MODEL"`` (their rows carry the date). ``--redo`` runs the matching cells again and
+replaces their rows; ``--keep DIR`` keeps each cell's run folder (record.json with every
+calibration step, and the solve's log.txt) in
+DIR/MEASURE-MODEL.
 """
 from __future__ import annotations
 
@@ -36,6 +41,7 @@ OWN = {"torque": ("torque_squared_integral_N2m2s", "N^2 m^2 s"),
 PAIRS = (("single-pin", "single-combi"), ("double-pin", "double-combi"),
          ("triple-pin", "triple-combi"))
 HERE = Path(__file__).resolve().parent
+FIRST_RUN = "2026-12-18"  # the rows without a date
 SOLVE = ("import sys, nohands\nfrom nohands.units import kmh\n"
          "limit = {'max_iter': int(sys.argv[4])} if len(sys.argv) > 4 else {}\n"
          "run = nohands.solve(sys.argv[1], 'lane-switch', speed=kmh(14.0), rms=0.10, "
@@ -53,14 +59,18 @@ def command(measure: str, model: str, out: str, max_iter: int | None) -> list[st
             *([] if max_iter is None else [str(max_iter)])]
 
 
-def run_cell(cell, max_iter: int | None) -> dict:
+def run_cell(cell, max_iter: int | None, keep: Path | None = None) -> dict:
     measure, model = cell
-    with tempfile.TemporaryDirectory() as out:
+    with tempfile.TemporaryDirectory() as temporary:
+        out = temporary if keep is None else str(keep / f"{measure}-{model}")
         start = time.perf_counter()
         done = subprocess.run(command(measure, model, out, max_iter), capture_output=True,
                               text=True)
         row = {"measure": measure, "model": model, "exit": done.returncode,
-               "wall_s": round(time.perf_counter() - start, 1), "max_iter": max_iter}
+               "wall_s": round(time.perf_counter() - start, 1), "max_iter": max_iter,
+               "date": date.today().isoformat()}
+        if keep is not None:
+            (Path(out) / "log.txt").write_text(done.stdout + done.stderr)
         record = Path(out) / "record.json"
         if not record.is_file():
             row.update(converged=False,
@@ -151,6 +161,10 @@ def main() -> None:
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
     parser.add_argument("--max-iter", type=int, default=None,
                         help="IPOPT iteration limit of the cells (default: nohands')")
+    parser.add_argument("--redo", action="store_true",
+                        help="run the matching cells again, replacing their rows")
+    parser.add_argument("--keep", type=Path, default=None,
+                        help="keep each cell's run folder in KEEP/MEASURE-MODEL")
     parser.add_argument("--results", type=Path, default=HERE / "effort_measures.jsonl")
     args = parser.parse_args()
     rows = {}
@@ -158,20 +172,24 @@ def main() -> None:
         for line in args.results.read_text().splitlines():
             row = json.loads(line)
             rows[(row["measure"], row["model"])] = row
-    todo = [c for c in cells() if c not in rows and args.only in " ".join(c)]
+    todo = [c for c in cells() if (args.redo or c not in rows) and args.only in " ".join(c)]
     for cell in todo:
-        row = run_cell(cell, args.max_iter)
-        with args.results.open("a") as out:
-            out.write(json.dumps(row) + "\n")
+        row = run_cell(cell, args.max_iter, args.keep)
+        rows[cell] = row  # a re-run cell keeps its place (dicts keep insertion order)
+        args.results.write_text("".join(json.dumps(r) + "\n" for r in rows.values()))
         print(json.dumps(row), flush=True)
-        rows[cell] = row
         write(rows)
     write(rows)
 
 
 def write(rows: dict) -> None:
+    later = sorted({r["date"] for r in rows.values() if r.get("date", FIRST_RUN) != FIRST_RUN})
+    redone = "".join(
+        f" Re-run on {day}: " + ", ".join(f"{m} {n}" for (m, n), r in rows.items()
+                                           if r.get("date") == day) + "."
+        for day in later)
     header = (f"# Effort measures: lane switch 14 km/h, RMS 0.10 m, default profile\n\n"
-              f"{date.today()}, {platform.machine()}, {os.cpu_count()} cores (shared), "
+              f"{FIRST_RUN}, {platform.machine()}, {os.cpu_count()} cores (shared), "
               f"Python {platform.python_version()}. "
               "`nice -n 10 .venv/bin/python benchmarks/effort_measures.py`: each cell "
               "`nohands.solve(M, 'lane-switch', speed=kmh(14), rms=0.10, objective=X)` "
@@ -182,8 +200,8 @@ def write(rows: dict) -> None:
               "|r omega| dt, Eq. 2.9b), minimised with each power split into positive and "
               "negative parts (docs/tasks.md, \"Effort measures\"). A cell run with an "
               "iteration limit (`--max-iter N`) says so in its status. Other solves shared "
-              "the machine.\n\n").format(
-        done=len(rows), total=len(cells()))
+              "the machine.{redone}\n\n").format(
+        done=len(rows), total=len(cells()), redone=redone)
     (HERE / "effort_measures.md").write_text(header + table(rows) + ranking(rows))
 
 
