@@ -6,9 +6,10 @@ log RMS against log weight. Each solve warm-starts from the converged solve near
 weight. The search is a continuation: a solve that does not converge does not end it; the
 next solve goes half as far in log weight from the converged solve nearest the failed weight
 towards it, and every later step from a converged solve is at most that long (up to
-MAX_HALVINGS halvings, 1/8 of a decade; a failure at that length ends the search). Failed
-solves stay in the history (not converged), in order. No limited-memory re-solve: on the
-thesis lane switches those cost 100 s each, at w_t >= 1e5, and none reached the target.
+MAX_HALVINGS halvings: after a failed decade, down to 1/8 of a decade; a failure after the
+last halving ends the search). Failed solves stay in the history (not converged), in
+order. No limited-memory re-solve: on the thesis lane switches those cost 100 s each, at
+w_t >= 1e5, and none reached the target.
 The search also stops at an RMS floor: when two decades of weight, all still too loose, took
 log RMS less than RMS_FLOOR_PROGRESS of the remaining way (the RMS is then limited by
 longitudinal lag, which the objective does not see). See docs/tasks.md ("Calibration").
