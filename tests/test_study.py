@@ -65,6 +65,17 @@ def test_case_ids_of_earlier_stores_stay_valid():
     assert case_id(case) not in lane.ids
 
 
+def test_an_unset_guess_keeps_the_id_of_the_path_guess_unless_the_legs_pedal():
+    """The default start was ``path`` for every model; with pedalling legs it is ``coarse``
+    now, so only there an unset guess is another case than ``guess = path``."""
+    lane = make_study("s", {"model": ["double-combi", "double-combi,legs=pedalling"]},
+                      {"task": "lane-switch", "speed": 14})
+    for case in lane.cases:
+        assert case["guess"] is None
+        same = case_id(case) == case_id(dict(case, guess="path"))
+        assert same == (case["model"] == "double-combi")
+
+
 def test_local_pool_sweep_and_export(data_path, tmp_path, capsys):
     study = load_study(write_study(tmp_path, "pool"))
     counts = run_study(study, workers=2, progress=False)

@@ -71,11 +71,24 @@ FAST_BARE_SPEED = 8.0  # m/s (28.8 km/h, above every thesis speed): a bare study
 def case_id(case: dict) -> str:
     """Content hash of a case's spec. ``speed_unit`` joins it only for a speed in m/s: a case
     in km/h (every case before the key existed) keeps its id, and an m/s case never takes the
-    result of a km/h case of the same number."""
+    result of a km/h case of the same number. An unset guess is hashed as ``path`` (the
+    default it was, and still is for every model without pedalling legs), so earlier stores
+    keep their ids; with pedalling legs the default start may be another."""
     spec = {k: v for k, v in case.items()
             if not (k in LATER_KEYS and v == CASE_DEFAULTS[k])
             and not (k == "speed_unit" and (v == LEGACY_SPEED_UNIT or case.get("speed") is None))}
+    if spec.get("guess") is None and not _pedalling(spec.get("model")):
+        spec["guess"] = "path"
     return content_key(spec, 16)
+
+
+def _pedalling(model: str) -> bool:
+    from nohands.config import parse_model
+
+    try:
+        return parse_model(model).legs == "pedalling"
+    except InputError:  # a bad model name is reported when the case is run
+        return False
 
 
 def case_options(case: dict) -> dict:
