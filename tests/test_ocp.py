@@ -227,6 +227,27 @@ def test_calibration_in_short_steps_stops_at_the_solve_cap(monkeypatch):
     assert result.best is max(result.history, key=lambda a: a.metrics["rms_m"])  # nearest
 
 
+def _dip(least_at: float, least: float):
+    """An RMS that falls and then rises with the weight, least (``least``) at ``least_at``."""
+    return lambda w: least + 0.08 * np.log10(w / least_at) ** 2
+
+
+def test_calibration_goes_down_where_the_rms_rises_with_the_weight(monkeypatch):
+    # the pedalling legs' lane switch: 0.1033 m at w_t 100, 0.1296 at 1000, 0.1003 at 60
+    result, _ = _fake_search(monkeypatch, _dip(30.0, 0.095), lambda w, warm: True)
+    weights = [a.weights["tracking"] for a in result.history]
+    assert weights[:3] == [100.0, 1000.0, 50.0]  # up a decade, worse: then down by 2
+    assert result.reached and abs(result.best.metrics["rms_m"] - 0.10) <= RMS_AIM
+    assert 30.0 < result.best.weights["tracking"] < 100.0  # the root on the rising side
+
+
+def test_calibration_stops_at_a_minimum_that_is_still_too_loose(monkeypatch):
+    result, _ = _fake_search(monkeypatch, _dip(60.0, 0.12), lambda w, warm: True)
+    weights = [a.weights["tracking"] for a in result.history]
+    assert weights == [100.0, 1000.0, 50.0, 25.0]  # 50 the least; 25 and 100 both above it
+    assert not result.reached
+
+
 def test_limited_memory_fallback_only_when_no_start_converges(data_path):
     fine = solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=60, starts=2,
                  reporter=QUIET)

@@ -12,12 +12,17 @@ order. No limited-memory re-solve: on the thesis lane switches those cost 100 s 
 w_t >= 1e5, and none reached the target.
 The search also stops at an RMS floor: when two decades of weight, all still too loose, took
 log RMS less than RMS_FLOOR_PROGRESS of the remaining way (the RMS is then limited by
-longitudinal lag, which the objective does not see). See docs/tasks.md ("Calibration").
+longitudinal lag, which the objective does not see), or when the RMS, still too loose, rose
+with the weight on both sides of its least value. Where it rose above its least value only,
+the search goes down from there in steps of REVERSED_STEP; a target so bracketed is searched
+between the lightest neighbours in weight on either side of it. See docs/tasks.md
+("Calibration").
 """
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from itertools import pairwise
 
 import numpy as np
 
@@ -31,6 +36,11 @@ MAX_HALVINGS = 3  # failed steps halved at most this often: down to 1/8 of a dec
 # twelve solves for the search itself (the first included), one more per failed step
 MAX_CALIBRATION_SOLVES = 12 + MAX_HALVINGS
 RMS_FLOOR_PROGRESS = 0.25
+# where the RMS rises with the weight (lag it trades against the lateral error), the next
+# weight is the least loose one's over this: the RMS minimum may lie within a decade below
+# (Double-Combi with pedalling legs, lane switch 14 km/h: 0.1296 m at w_t 1000, 0.1033 at
+# 100, 0.1012 at 80, 0.1003 at 60)
+REVERSED_STEP = 2.0
 DECADE = float(np.log(10.0))
 
 
@@ -70,17 +80,23 @@ def _at_floor(loose: list[Attempt], name: str, target: float) -> bool:
 def _next_weight(history: list[Attempt], name: str, target: float,
                  bracket: list | None) -> tuple[float | None, list | None]:
     """The weight to aim at next (None: stop) and the bracket on (log weight, residual)."""
-    usable = [a for a in history if a.converged]
+    usable = sorted((a for a in history if a.converged), key=lambda a: a.weights[name])
     loose = [a for a in usable if a.metrics["rms_m"] > target]
     tight = [a for a in usable if a.metrics["rms_m"] < target]
     if not (loose and tight):
-        if loose and _at_floor(loose, name, target):
+        if not loose:
+            return tight[0].weights[name] / 10.0, bracket
+        least = min(loose, key=lambda a: a.metrics["rms_m"])
+        if least is not loose[-1]:  # the RMS rose with the weight above ``least``
+            if least is not loose[0]:  # and below it: a minimum, still too loose
+                return None, bracket
+            return least.weights[name] / REVERSED_STEP, bracket
+        if _at_floor(loose, name, target):
             return None, bracket
-        return (max(a.weights[name] for a in loose) * 10.0 if loose else
-                min(a.weights[name] for a in tight) / 10.0), bracket
-    if bracket is None:
-        lo = max(loose, key=lambda a: a.weights[name])
-        hi = min(tight, key=lambda a: a.weights[name])
+        return least.weights[name] * 10.0, bracket
+    if bracket is None:  # the lightest pair of neighbours in weight across the target
+        lo, hi = next((a, b) if a in loose else (b, a) for a, b in pairwise(usable)
+                      if (a in loose) != (b in loose))
         bracket = [[np.log(lo.weights[name]), _residual(lo, target)],
                    [np.log(hi.weights[name]), _residual(hi, target)]]
     (a, fa), (b, fb) = bracket
