@@ -156,8 +156,33 @@ def ranking(rows: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _exit(message: str) -> None:
+    """One line on stderr and exit 2 (argparse's usage lines left out)."""
+    print(f"effort_measures: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def _rows(results: Path) -> dict:
+    """The cells already measured, by (measure, model)."""
+    if not results.exists():
+        return {}
+    try:
+        rows = [json.loads(line) for line in results.read_text().splitlines()]
+        return {(row["measure"], row["model"]): row for row in rows}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as error:
+        _exit(f"cannot read {results}: {error}")
+
+
+def _save(results: Path, rows: dict) -> None:
+    """Every row, written whole and then moved into place (an interrupted write loses none)."""
+    partial = results.with_name(results.name + ".partial")
+    partial.write_text("".join(json.dumps(r) + "\n" for r in rows.values()))
+    os.replace(partial, results)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = _exit
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
     parser.add_argument("--max-iter", type=int, default=None,
                         help="IPOPT iteration limit of the cells (default: nohands')")
@@ -167,16 +192,24 @@ def main() -> None:
                         help="keep each cell's run folder in KEEP/MEASURE-MODEL")
     parser.add_argument("--results", type=Path, default=HERE / "effort_measures.jsonl")
     args = parser.parse_args()
-    rows = {}
-    if args.results.is_file():
-        for line in args.results.read_text().splitlines():
-            row = json.loads(line)
-            rows[(row["measure"], row["model"])] = row
+    if args.max_iter is not None and not args.max_iter >= 1:
+        _exit(f"--max-iter must be at least 1, got {args.max_iter}")
+    rows = _rows(args.results)
+    for folder, create in ((args.results.parent, False), (args.keep, True)):
+        if folder is not None:
+            try:
+                if create:
+                    folder.mkdir(parents=True, exist_ok=True)
+                probe = folder / ".effort_measures.probe"
+                probe.write_text("")
+                probe.unlink()
+            except OSError as error:
+                _exit(f"cannot write in {folder}: {error}")
     todo = [c for c in cells() if (args.redo or c not in rows) and args.only in " ".join(c)]
     for cell in todo:
         row = run_cell(cell, args.max_iter, args.keep)
         rows[cell] = row  # a re-run cell keeps its place (dicts keep insertion order)
-        args.results.write_text("".join(json.dumps(r) + "\n" for r in rows.values()))
+        _save(args.results, rows)
         print(json.dumps(row), flush=True)
         write(rows)
     write(rows)
