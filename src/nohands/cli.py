@@ -941,7 +941,9 @@ def _tightened_note(result, short_only: bool = False) -> str:
 
 def _coarse_note(result) -> str:
     """What the coarse grids of the reported start reached (record.json has each solve)."""
-    found = next(s["coarse_from"] for s in result.starts if s.get("coarse_from"))
+    found = next((s["coarse_from"] for s in result.starts if s.get("coarse_from")), None)
+    if found is None:
+        return "from the optimum of the task on coarser grids"
     grids = ", ".join(f"{level['nodes']} nodes " + ("converged" if level["converged"] else
                                                     "NOT converged")
                       for level in found["levels"])

@@ -9,13 +9,13 @@ follower (LQR about upright rolling, ``_path_follower``), states and torques bot
 after the bicycle falls past the roll bound; ``zeros``;
 ``ones``; ``random``: uniform in [-pi/2, pi/2] (seeded); ``previous``: a stored solution,
 resampled onto the new time grid by fraction of the duration, its rates scaled by the ratio
-of the durations; ``coarse``: the task's optimum on a third of the nodes, resampled the
-same way (``nohands.ocp.coarse``); ``lifted``: the optimum of the nested simpler model
-(``nohands.ocp.lifted``: spherical torso -> pin torso, combi seat -> pin seat, else the
-most distal pin welded) on the same task, mapped by variable name, the richer model's extra
-variables zero. With pedalling legs the path guess and a previous solution without legs (the
-lumped model's) get the legs' coordinates and speeds solved node by node for the cranks'
-angle.
+of the durations; ``coarse``: the task's optimum on coarser grids (each a third of the next
+one's nodes), resampled the same way (``nohands.ocp.coarse``); ``lifted``: the optimum of
+the nested simpler model (``nohands.ocp.lifted``: spherical torso -> pin torso, combi seat
+-> pin seat, else the most distal pin welded) on the same task, mapped by variable name, the
+richer model's extra variables zero. With pedalling legs the path guess and a previous
+solution without legs (the lumped model's) get the legs' coordinates and speeds solved node
+by node for the cranks' angle.
 """
 from __future__ import annotations
 
@@ -69,8 +69,8 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
                   simulator=None, lifted=None, tightened=None, coarse=None) -> np.ndarray:
     """Free vector for ``problem`` from a guess ``strategy`` (``lifted``: the nested model's
     optimum, a ``nohands.ocp.lifted.NestedOptimum``; ``tightened``: the free vector the
-    bound continuation ended on, ``nohands.ocp.tightened``; ``coarse``: the coarse grid's
-    optimum, a ``nohands.ocp.coarse.CoarseOptimum``)."""
+    bound continuation ended on, ``nohands.ocp.tightened``; ``coarse``: the finest coarse
+    grid's optimum, a ``nohands.ocp.coarse.CoarseOptimum``)."""
     nodes, m = problem.nodes, len(problem.input_names)
     if strategy == "zeros":
         return np.zeros(problem.nlp_size)
@@ -93,7 +93,7 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
         return _resampled(problem, previous)
     if strategy == "coarse":
         if coarse is None:
-            raise InputError("the 'coarse' guess needs the coarse grid's optimum")
+            raise InputError("the 'coarse' guess needs a coarse grid's optimum")
         return _resampled(problem, coarse)
     if strategy == "lifted":
         if lifted is None:
