@@ -2,9 +2,9 @@
 
 From the path guess, a fine grid's NLP can wander where the same task on fewer nodes
 converges: the pedalling legs' lane switch at 14 km/h (double-combi, w_t 100) ends its 150
-exact-Hessian iterations at infeasibility 58 on 396 nodes (and above 1 on 132), converges in
-19 on 44, from that optimum in 20 on 132 and from that one in 13 on the 396
-(docs/tasks.md, "Initial guesses"). This start solves the task on grids of a third of the
+exact-Hessian iterations at infeasibility 58 on 396 nodes (not converged on 132 either),
+converges in 19 on 44, from that optimum in 20 on 132 and from that one in 13 on the 396
+(docs/tasks.md, "Coarse start"). This start solves the task on grids of a third of the
 nodes of the next finer one, coarsest first (at least ``MIN_NODES``: 396 -> 44, 132): the
 coarsest from the path guess, each finer one from the coarser optimum resampled by fraction
 of the duration (as the ``previous`` guess is), all with the problem's own Hessian and
