@@ -186,10 +186,10 @@ def test_an_interrupted_nested_solve_stops_the_lifted_attempt(data_path, monkeyp
 
     def interrupted(spec, reporter, fallback=True):
         calls.append(spec.model.name)
-        return NestedOptimum(spec.model.name, np.linspace(0, 1, 3), np.zeros((3, 0)), (),
-                             np.zeros((3, 0)), (), {"converged": False, "iterations": 1,
-                                                    "hessian": "exact", "objective": 1.0,
-                                                    "energy_J": 0.0}, interrupted=True)
+        return NestedOptimum(np.linspace(0, 1, 3), np.zeros((3, 0)), (), np.zeros((3, 0)), (),
+                             model=spec.model.name,
+                             summary={"converged": False, "iterations": 1, "hessian": "exact",
+                                      "objective": 1.0, "energy_J": 0.0}, interrupted=True)
 
     monkeypatch.setattr(solve_module, "_nested_optimum", interrupted)
     spec = run_spec(model="double-pin", task="lane-switch", speed=kmh(14.0), nodes=60)

@@ -18,9 +18,8 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from nohands.errors import InputError
+from nohands.ocp.guess import Trajectory
 
 __all__ = ["COARSENING", "MIN_NODES", "CoarseOptimum", "coarse_levels", "coarse_optimum",
            "require_levels"]
@@ -49,15 +48,10 @@ def require_levels(nodes: int) -> list[int]:
 
 
 @dataclass(frozen=True)
-class CoarseOptimum:
-    """The finest converged coarse grid's end point (the fields the resampling reads; the
-    coarsest grid's if none converged) and the record of every grid's solve."""
+class CoarseOptimum(Trajectory):
+    """The finest converged coarse grid's end point (the coarsest grid's if none converged)
+    and the record of every grid's solve."""
 
-    times: np.ndarray
-    states: np.ndarray
-    state_names: tuple[str, ...]
-    inputs: np.ndarray
-    input_names: tuple[str, ...]
     summary: dict = field(default_factory=dict)
 
     @property
@@ -85,9 +79,7 @@ def coarse_optimum(task, make_problem: Callable, guess: Callable, solve: Callabl
         report(f"  coarse guess, {nodes} nodes: {state} ({attempt.iterations} iterations, "
                f"objective {attempt.objective:.6g})")
         if attempt.converged or found is None:
-            states, inputs = problem.unpack(attempt.free)
-            found = CoarseOptimum(problem.times, states, tuple(problem.state_names), inputs,
-                                  tuple(problem.input_names))
+            found = CoarseOptimum.of(problem, attempt.free)
         if not attempt.converged or attempt.interrupted:
             break
     converged = [r for r in records if r["converged"]]

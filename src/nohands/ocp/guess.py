@@ -19,12 +19,14 @@ by node for the cranks' angle.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from nohands.components import LEG_KINDS
 from nohands.errors import ComputationError, InputError
 
-__all__ = ["GUESSES", "RESCUE", "SOLVED_FIRST", "default_guess", "initial_guess",
+__all__ = ["GUESSES", "RESCUE", "SOLVED_FIRST", "Trajectory", "default_guess", "initial_guess",
            "start_strategies"]
 
 GUESSES = ("path", "simulated", "zeros", "ones", "random", "perturbed", "previous", "coarse",
@@ -43,6 +45,25 @@ FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}
 PATH_SAMPLES = 600
 FOLLOWER_PREVIEW = 0.6  # s: the follower's errors are from the path point this far ahead
 GUESS_RTOL = 1e-4  # a guess' simulation needs no more (the clipped torques make tight ones slow)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A solution on its own grid: what the ``previous``, ``coarse`` and ``lifted`` guesses
+    resample (a stored ``Solution`` has these fields too)."""
+
+    times: np.ndarray
+    states: np.ndarray
+    state_names: tuple[str, ...]
+    inputs: np.ndarray
+    input_names: tuple[str, ...]
+
+    @classmethod
+    def of(cls, problem, free: np.ndarray, **more):
+        """``free`` of ``problem`` on its grid; ``more`` are a subclass' fields."""
+        states, inputs = problem.unpack(free)
+        return cls(problem.times, states, tuple(problem.state_names), inputs,
+                   tuple(problem.input_names), **more)
 
 
 def default_guess(rider, nodes: int) -> str:

@@ -31,11 +31,10 @@ import json
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from nohands.components import PLACES, joint_declaration, joint_kinds
 from nohands.config import RiderSpec
 from nohands.errors import InputError
+from nohands.ocp.guess import Trajectory
 
 __all__ = ["NestedOptimum", "cached_optimum", "clear_cache", "nested_model", "nested_spec",
            "nesting", "no_nested_model", "require_nested", "special_case"]
@@ -94,16 +93,11 @@ def nesting(riders=None) -> dict[str, str | None]:
 
 
 @dataclass(frozen=True)
-class NestedOptimum:
-    """The nested model's best attempt on the task's grid: what the lifted guess resamples
-    (the fields ``nohands.ocp.guess``'s resampling reads) and a summary for the record."""
+class NestedOptimum(Trajectory):
+    """The nested model's best attempt on the task's grid (what the lifted guess resamples)
+    and a summary for the record."""
 
     model: str
-    times: np.ndarray
-    states: np.ndarray
-    state_names: tuple[str, ...]
-    inputs: np.ndarray
-    input_names: tuple[str, ...]
     summary: dict = field(default_factory=dict)
     interrupted: bool = False
 

@@ -399,7 +399,6 @@ def _nested_optimum(spec: RunSpec, reporter: Reporter, fallback: bool = True
     run._build()
     attempts = run._solve_starts()
     best, problem = best_attempt(attempts), run.problem
-    states, inputs = problem.unpack(best.free)
     summary = {"model": spec.model.name, "converged": best.converged,
                "status_message": best.status_message, "iterations": best.iterations,
                "hessian": best.hessian, "objective": best.objective,
@@ -408,8 +407,8 @@ def _nested_optimum(spec: RunSpec, reporter: Reporter, fallback: bool = True
                "wall_s": time.perf_counter() - run.started,
                "energy_J": best.metrics.get("energy_J"), "rms_m": best.metrics.get("rms_m"),
                "lifted_from": (best.lifted_from or {}).get("model"), "fallback": fallback}
-    return NestedOptimum(spec.model.name, problem.times, states, tuple(problem.state_names),
-                         inputs, tuple(problem.input_names), summary, best.interrupted)
+    return NestedOptimum.of(problem, best.free, model=spec.model.name, summary=summary,
+                            interrupted=best.interrupted)
 
 
 def _compile_note(model, solver) -> str:
