@@ -2,10 +2,10 @@
 
 Each cell is ``nohands solve --model M --task T [--speed V] --profile P`` with no other
 flag, run in its own process as a user would type it. A model's first cell of a profile is
-preceded by an untimed warm-up solve of a tiny problem, so every timed cell is warm (its
-equations of motion and compiled code are in the cache). Results go to a JSON-lines file
-(one line per cell; cells already there are skipped, so an interrupted run resumes) and the
-table to a Markdown file.
+preceded by untimed warm-up solves of tiny problems (with and without wind), so every timed
+cell is warm (its equations of motion and compiled code are in the cache). Results go to a
+JSON-lines file (one line per cell; cells already there are skipped, so an interrupted run
+resumes) and the table to a Markdown file.
 
 Run: ``.venv/bin/python benchmarks/plain_matrix.py [--only TEXT] [--skip TEXT] [--workers N]``
 (writes benchmarks/plain_matrix.jsonl and benchmarks/plain_matrix.md).
@@ -45,11 +45,14 @@ def command(model: str, task: str, speed: str | None, profile: str, out: str) ->
 
 
 def warm_up(model: str, profile: str) -> None:
-    """Build the model and compile its code (a 1 s lane switch, untimed)."""
-    with tempfile.TemporaryDirectory() as out:
-        subprocess.run([*NOHANDS, "solve", "--model", model, "--profile", profile,
-                        "--duration", "1", "--nodes", "20", "--max-iter", "1", "-q",
-                        "--out", out, "--overwrite"], capture_output=True, text=True)
+    """Build the model and compile its code, with and without the crosswind's lateral force
+    (a structure of its own): a 1 s lane switch and a 1 s crosswind, untimed."""
+    for task in ("lane-switch", "crosswind"):
+        with tempfile.TemporaryDirectory() as out:
+            subprocess.run([*NOHANDS, "solve", "--model", model, "--profile", profile,
+                            "--task", task, "--duration", "1", "--nodes", "20",
+                            "--max-iter", "1", "-q", "--out", out, "--overwrite"],
+                           capture_output=True, text=True)
 
 
 def run_cell(cell) -> dict:
