@@ -265,11 +265,10 @@ def main():
         prob.add_option("max_iter", args.max_iter)
 
     if ours is not None:
-        a = ours
-        names = [str(n) for n in a["state_names"]]
+        names = [str(n) for n in ours["state_names"]]
         nodes = data.metadata.num_nodes
-        assert a["states"].shape[0] == nodes
-        ours = {
+        assert ours["states"].shape[0] == nodes
+        our_name = {
             "q1": "x", "q2": "y", "q3": "yaw", "q4": "roll", "q5": "pitch", "q6": "rear_wheel",
             "q7": "steer", "q8": "front_wheel", "seat_q": "seat_lean",
             "u1": "x_rate", "u2": "y_rate", "u3": "yaw_rate", "u4": "roll_rate",
@@ -279,10 +278,10 @@ def main():
         for sign in (1.0, -1.0):
             states = np.zeros((len(data.x), nodes))
             for i, xi in enumerate(data.x):
-                nm = ours[xi.name]
-                states[i] = a["states"][:, names.index(nm)] * (
+                nm = our_name[xi.name]
+                states[i] = ours["states"][:, names.index(nm)] * (
                     sign if nm.startswith("seat") else 1.0)
-            inputs = a["inputs"][:, 0][None, :] * sign
+            inputs = ours["inputs"][:, 0][None, :] * sign
             cand = np.concatenate((states.ravel(), inputs.ravel()))
             viol = float(np.max(np.abs(prob.con(cand))))
             print(f"guess from {args.guess_from}, seat sign {sign:+.0f}: max|con| {viol:.3g}",
@@ -360,8 +359,6 @@ def main():
     print(json.dumps(summary, indent=1), flush=True)
     with open(os.path.join(out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    np.save(os.path.join(out, "solution.npy"), data.solution)
-    np.save(os.path.join(out, "initial_guess.npy"), x0)
 
 
 if __name__ == "__main__":

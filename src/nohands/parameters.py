@@ -440,15 +440,21 @@ def _spring_keys(rider_spec: RiderSpec) -> set[str]:
     return keys
 
 
+def _spring_joint(name: str) -> str | None:
+    """The joint or axis (``JOINT_SPRINGS``) a checked override ``NAME.k``/``NAME.c`` names;
+    None for any other override."""
+    joint = name.rpartition(".")[0]
+    return joint if joint in JOINT_SPRINGS else None
+
+
 def check_joint_springs(overrides: tuple[tuple[str, float], ...], rider_spec: RiderSpec
                         ) -> None:
     """An InputError for a joint spring-damper override that no joint of the layout reads."""
-    springs = [name for name, _ in overrides if name.rpartition(".")[0] in JOINT_SPRINGS]
+    springs = [(name, _spring_joint(name)) for name, _ in overrides if _spring_joint(name)]
     if not springs:  # the layout's joints are looked up only when asked
         return
     keys = _spring_keys(rider_spec)
-    for name in springs:
-        joint = name.rpartition(".")[0]
+    for name, joint in springs:
         if joint not in keys:
             raise InputError(f"design parameter {name}: model {rider_spec.name!r} has no "
                              f"{joint.replace('_', ' ')} joint (its joints: "
@@ -460,8 +466,8 @@ def _with_joint_springs(rider: RiderParameters, overrides: tuple[tuple[str, floa
     """``rider`` with the joint spring-damper overrides: a joint's name (``hip.k``) sets every
     axis of it, an axis' name (``hip_adduction.k``) that axis alone, after the joint's."""
     tables = {"k": dict(rider.stiffness), "c": dict(rider.damping)}
-    springs = [(name.rpartition(".")[0], name.rpartition(".")[2], value)
-               for name, value in overrides if name.rpartition(".")[0] in JOINT_SPRINGS]
+    springs = [(_spring_joint(name), name.rpartition(".")[2], value)
+               for name, value in overrides if _spring_joint(name)]
     for joint, which, value in sorted(springs, key=lambda item: "_" in item[0]):
         table = tables[which]
         if "_" not in joint:
@@ -499,7 +505,7 @@ def _computed(bicycle: str, rider: str | None, profile: str, spec: RiderSpec,
     masses = {n.removesuffix(".mass"): v for n, v in overrides if n.endswith(".mass")}
     if rider is None:
         of_rider = [n for n, _ in overrides
-                    if n.endswith(".mass") or n.rpartition(".")[0] in JOINT_SPRINGS]
+                    if n.endswith(".mass") or _spring_joint(n)]
         if of_rider:
             raise InputError(f"rider overrides ({', '.join(of_rider)}) need a rider")
         return Parameters(bicycle, None, profile, dict(bicycle_bench), bicycle_bench, None,
