@@ -277,18 +277,18 @@ def small_problem(data_path):
 def test_every_guess_strategy_runs(small_problem, strategy):
     problem, simulator = small_problem
     previous = first = None
-    if strategy in ("previous", "coarse", "lifted", "tightened"):  # lifted, coarse: any
-        # named solution (a nested or a coarse optimum); tightened: any free vector
+    if strategy in ("previous", "coarse", "lifted", "tightened", "ramped"):  # lifted, coarse:
+        # any named solution (a nested or a coarse optimum); tightened, ramped: any free vector
         first, _ = problem.nlp.solve(initial_guess(problem, "path"))
         states, inputs = problem.unpack(first)
         previous = Solution(problem.times, states, problem.state_names, inputs,
                             problem.input_names, np.zeros((problem.nodes, 0)), ())
     guess = initial_guess(problem, strategy, seed=1, previous=previous, simulator=simulator,
-                          lifted=previous, tightened=first, coarse=previous)
+                          lifted=previous, continued=first, coarse=previous)
     assert guess.shape == (problem.nlp.num_free,) and np.all(np.isfinite(guess))
     free, info = problem.nlp.solve(guess)
     assert np.all(np.isfinite(free)) and info["status"] in range(-10, 10)
-    if strategy in ("path", "previous", "coarse", "lifted", "tightened"):
+    if strategy in ("path", "previous", "coarse", "lifted", "tightened", "ramped"):
         assert info["status"] in (0, 1)
 
 

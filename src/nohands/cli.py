@@ -894,10 +894,10 @@ def _cmd_solve(args) -> int:
         print("nohands: interrupted; the run reached so far is saved", file=sys.stderr)
         return 130
     if not outcome.converged:
-        short = _tightened_note(result, short_only=True)
+        short = "".join(f" - {note}" for _, note in _continuation_notes(result, True))
         print(f"nohands: error: the solver did not converge ({outcome.status_message})"
-              f"{_infeasibility_hint(result)}{f' - {short}' if short else ''}; the run is "
-              f"saved in {folder}", file=sys.stderr)
+              f"{_infeasibility_hint(result)}{short}; the run is saved in {folder}",
+              file=sys.stderr)
         return 1
     if outcome.calibrated is False:
         print(f"nohands: error: no converged solve reached RMS {outcome.target_rms:g}"
@@ -921,23 +921,31 @@ def _infeasibility_hint(result) -> str:
             "admit no motion of this model (docs/tasks.md, 'Infeasible tasks')")
 
 
-def _tightened_note(result, short_only: bool = False) -> str:
-    """What the tightened continuation of a start reached (steps in record.json), or ""
-    (also when it reached the task's bounds and ``short_only``)."""
-    found = next((s["tightened_from"] for s in result.starts if s.get("tightened_from")),
-                 None)
-    if found is None:
-        return ""
-    fraction = found["fraction_reached"]
-    if fraction is None:
-        return "the tightened continuation's relaxed task did not converge"
-    if fraction == 1.0:
-        return "" if short_only else ("the task's bounds reached by continuation from the "
-                                      "relaxed task")
-    bounds = ", ".join(f"{lo:.4g} <= {name} <= {hi:.4g}"
-                       for name, (lo, hi) in found["reached"].items())
-    return (f"the tightened continuation stopped {100 * fraction:.0f} % of the way from the "
-            f"relaxed task to the task's bounds, at {bounds} (SI)")
+def _continuation_notes(result, short_only: bool = False) -> list[tuple[str, str]]:
+    """(strategy, what its continuation reached) for each tightened or ramped continuation
+    among the starts (steps in record.json); with ``short_only`` only those that stopped
+    short of the task."""
+    notes = []
+    for strategy in ("tightened", "ramped"):
+        found = next((s[f"{strategy}_from"] for s in result.starts
+                      if s.get(f"{strategy}_from")), None)
+        if found is None:
+            continue
+        fraction, easy = found["fraction_reached"], (
+            "relaxed task" if strategy == "tightened" else "task without wind")
+        if fraction is None:
+            notes.append((strategy, f"the {strategy} continuation's {easy} did not converge"))
+        elif fraction < 1.0:
+            reached = found["reached"]
+            at = ", ".join(f"{lo:.4g} <= {name} <= {hi:.4g}" for name, (lo, hi) in
+                           reached.items()) + " (SI)" if strategy == "tightened" else \
+                f"wind scale {reached:.4g}"
+            notes.append((strategy, f"the {strategy} continuation stopped "
+                                    f"{100 * fraction:.0f} % of the way from the {easy} to the "
+                                    f"task, at {at}"))
+        elif not short_only:
+            notes.append((strategy, f"the task reached by continuation from the {easy}"))
+    return notes
 
 
 def _coarse_note(result) -> str:
@@ -988,9 +996,7 @@ def _print_solution(result, folder) -> None:
     if outcome.lifted_from:
         rows.append(("start", outcome.strategy, f"the {outcome.lifted_from} optimum (nested "
                      "model) lifted into this one"))
-    tightened = _tightened_note(result)
-    if tightened:
-        rows.append(("start", "tightened", tightened))
+    rows += [("start", strategy, note) for strategy, note in _continuation_notes(result)]
     if outcome.strategy == "coarse":
         rows.append(("start", "coarse", _coarse_note(result)))
     width = max(len(r[0]) for r in rows)

@@ -52,6 +52,7 @@ class Attempt:
     exact_attempt: dict | None = None
     lifted_from: dict | None = None  # the lifted guess: the nested model's optimum it lifts
     tightened_from: dict | None = None  # the tightened guess: its continuation's steps
+    ramped_from: dict | None = None  # the ramped guess: its continuation's steps
     coarse_from: dict | None = None  # the coarse guess: the coarse grid's solve
 
     @property

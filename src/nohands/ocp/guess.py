@@ -30,11 +30,11 @@ __all__ = ["GUESSES", "RESCUE", "SOLVED_FIRST", "Trajectory", "default_guess", "
            "start_strategies"]
 
 GUESSES = ("path", "simulated", "zeros", "ones", "random", "perturbed", "previous", "coarse",
-           "lifted", "tightened")
+           "lifted", "tightened", "ramped")
 PERTURBATION = 0.1  # rad (m for a length): the perturbed guess's largest mode amplitude,
 PERTURBATION_TORQUE = 5.0  # N m, at most a quarter of the bound's half-range
 MODES = 3  # raised-cosine modes over the duration: value and slope zero at both ends
-SOLVED_FIRST = ("coarse", "lifted", "tightened")  # guesses that are another problem's optimum
+SOLVED_FIRST = ("coarse", "lifted", "tightened", "ramped")  # another problem's optimum
 # Tried in this order when no start converged (before the fallback); the simulated guess
 # first: it costs a simulation, the others a solve of another problem (the coarse grid's a
 # third of this one's).
@@ -87,11 +87,11 @@ def start_strategies(first: str, count: int, seed: int = 0) -> list[tuple[str, i
 
 
 def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
-                  simulator=None, lifted=None, tightened=None, coarse=None) -> np.ndarray:
+                  simulator=None, lifted=None, continued=None, coarse=None) -> np.ndarray:
     """Free vector for ``problem`` from a guess ``strategy`` (``lifted``: the nested model's
-    optimum, a ``nohands.ocp.lifted.NestedOptimum``; ``tightened``: the free vector the
-    bound continuation ended on, ``nohands.ocp.tightened``; ``coarse``: the finest coarse
-    grid's optimum, a ``nohands.ocp.coarse.CoarseOptimum``)."""
+    optimum, a ``nohands.ocp.lifted.NestedOptimum``; ``continued``: the free vector the
+    ``tightened`` or ``ramped`` continuation ended on, ``nohands.ocp.continuation``;
+    ``coarse``: the finest coarse grid's optimum, a ``nohands.ocp.coarse.CoarseOptimum``)."""
     nodes, m = problem.nodes, len(problem.input_names)
     if strategy == "zeros":
         return np.zeros(problem.nlp_size)
@@ -120,10 +120,10 @@ def initial_guess(problem, strategy: str, seed: int = 0, previous=None,
         if lifted is None:
             raise InputError("the 'lifted' guess needs the nested model's optimum")
         return _resampled(problem, lifted)
-    if strategy == "tightened":
-        if tightened is None:
-            raise InputError("the 'tightened' guess needs the bound continuation's end point")
-        return np.clip(tightened, *problem.bound_arrays())
+    if strategy in ("tightened", "ramped"):
+        if continued is None:
+            raise InputError(f"the {strategy!r} guess needs its continuation's end point")
+        return np.clip(continued, *problem.bound_arrays())
     raise InputError(f"unknown guess {strategy!r}; choose one of {', '.join(GUESSES)}")
 
 

@@ -23,6 +23,15 @@ from nohands.errors import InputError
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.coarse import CoarseOptimum, coarse_levels, coarse_optimum
+from nohands.ocp.continuation import (
+    CONTINUED,
+    Continuation,
+    bound_family,
+    continue_task,
+    relaxed_task,
+    tightened_bounds,
+    wind_family,
+)
 from nohands.ocp.guess import RESCUE, SOLVED_FIRST, initial_guess, start_strategies
 from nohands.ocp.lifted import (
     NestedOptimum,
@@ -40,7 +49,6 @@ from nohands.ocp.starts import (
     distinct_optima,
     solve_starts,
 )
-from nohands.ocp.tightened import Tightening, relaxed_task, tighten, tightened_bounds
 from nohands.ocp.verify import verify
 from nohands.progress import Reporter, eom_first_build, model_cached
 from nohands.spec import RunSpec, run_spec
@@ -71,7 +79,7 @@ class _Run:
         self._simulator = None
         self.previous = None
         self._lifted: NestedOptimum | None = None
-        self._tightening: Tightening | None = None
+        self._continued: dict[str, Continuation] = {}
         self._coarse: CoarseOptimum | None = None
 
     def solve(self) -> Solution:
@@ -157,13 +165,14 @@ class _Run:
         """The starts tried when none of ``_starts`` converged and that were not starts
         already: the simulated guess, the coarse guess if the grid has enough nodes, the
         lifted guess if the model nests a simpler one, the tightened guess if the task bounds
-        a variable more tightly than the relaxed task."""
+        a variable more tightly than the relaxed task, the ramped guess if it has wind."""
         tried = {strategy for strategy, _ in self._starts()}
         rider = self.spec.model.rider
         available = {"simulated": True,
                      "coarse": bool(coarse_levels(self.spec.task.nodes)),
                      "lifted": rider is not None and nested_model(rider) is not None,
-                     "tightened": bool(self._tightened_pairs())}
+                     "tightened": bool(self._tightened_pairs()),
+                     "ramped": self._has_wind()}
         return [(strategy, self.spec.solver.seed) for strategy in RESCUE
                 if strategy not in tried and available[strategy]]
 
@@ -172,33 +181,37 @@ class _Run:
         return tightened_bounds(task, self.problem.bounds, self.problem.bounds_of(
             relaxed_task(task, {name for name, _, _ in task.bounds})))
 
+    def _has_wind(self) -> bool:
+        return self.spec.task.wind is not None and bool(
+            np.any(self.problem.known.get("lateral_force", 0.0)))
+
     def _solve_starts(self) -> list[Attempt]:
         return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
                             self._guess, self._finish, self.reporter, self._rescue(),
                             self._fallback, self._warm)
 
     def _warm(self, strategy: str) -> Attempt | None:
-        """The tightened start warm-starts from its continuation's step at the task's own
-        bounds, if one converged (a cold restart there can leave that optimum)."""
-        if strategy == "tightened" and self._tightening is not None:
-            return self._tightening.final
-        return None
+        """A continuation start warm-starts from its step at the task itself, if one
+        converged (a cold restart there can leave that optimum)."""
+        found = self._continued.get(strategy)
+        return None if found is None else found.final
 
     def _fallback(self) -> bool:
-        """Whether the limited-memory fallback runs: not after a bound continuation that
-        solved the relaxed task but stopped short of the task's bounds, which points to a
-        task without a solution (docs/tasks.md, "Infeasible tasks")."""
-        if self.fallback and self._tightening is not None and self._tightening.stopped_short:
-            self.reporter.stage("  no limited-memory fallback: the tightened continuation "
-                                "stopped short of the task's bounds")
+        """Whether the limited-memory fallback runs: not after a continuation that solved
+        the easy task but stopped short of the task, which points to a task without a
+        solution (docs/tasks.md, "Infeasible tasks")."""
+        short = [name for name, found in self._continued.items() if found.stopped_short]
+        if self.fallback and short:
+            self.reporter.stage(f"  no limited-memory fallback: the {' and '.join(short)} "
+                                "continuation stopped short of the task")
             return False
         return self.fallback
 
     def _guess(self, strategy: str, seed: int) -> np.ndarray | None:
-        """A start's free vector; None for a coarse, lifted or tightened rescue that found
-        nothing to start from (a coarse grid, a nested model or a relaxed task that did not
+        """A start's free vector; None for a coarse, lifted or continuation rescue that found
+        nothing to start from (a coarse grid, a nested model or an easy task that did not
         converge)."""
-        lifted = tightened = coarse = None
+        lifted = continued = coarse = None
         if strategy in SOLVED_FIRST:  # their solves are not set-up time
             self.timings.setdefault("setup_s", time.perf_counter() - self.started)
             chosen = strategy in {s for s, _ in self._starts()}
@@ -209,13 +222,14 @@ class _Run:
                 lifted = self.lifted(full=chosen and self.fallback)
                 found = lifted.summary["converged"] or lifted.interrupted
             else:
-                tightening = self.tightening()
-                tightened, found = tightening.free, tightening.summary["reached"] is not None
+                continuation = self.continuation(strategy)
+                continued = continuation.free
+                found = continuation.summary["reached"] is not None
             if not (chosen or found):
                 return None
         guess = initial_guess(self.problem, strategy, seed, self.previous,
                               self.simulator() if strategy == "simulated" else None, lifted,
-                              tightened, coarse)
+                              continued, coarse)
         self.timings.setdefault("setup_s", time.perf_counter() - self.started)
         return guess
 
@@ -262,27 +276,37 @@ class _Run:
                 self.problem.stop_requested = True
         return self._coarse
 
-    def tightening(self) -> Tightening:
-        """The bound continuation from the relaxed task (``nohands.ocp.tightened``), run on
-        first use."""
-        if self._tightening is None:
-            pairs = self._tightened_pairs()
-            if not pairs:
-                raise InputError("the tightened guess needs a task that bounds a variable more "
-                                 "tightly than the model and profile do; task "
-                                 f"{self.spec.task.name!r} does not")
-            self.reporter.stage(f"  tightened guess: the task without its bounds on "
-                                f"{', '.join(pairs)}, then tightened in steps")
+    def continuation(self, strategy: str) -> Continuation:
+        """The ``tightened`` or ``ramped`` continuation (``nohands.ocp.continuation``), run
+        on first use."""
+        if strategy not in self._continued:
+            task = self.spec.task
+            if strategy == "tightened":
+                pairs = self._tightened_pairs()
+                if not pairs:
+                    raise InputError("the tightened guess needs a task that bounds a variable "
+                                     "more tightly than the model and profile do; task "
+                                     f"{task.name!r} does not")
+                family = bound_family(task, pairs)
+                self.reporter.stage(f"  tightened guess: the task without its bounds on "
+                                    f"{', '.join(pairs)}, then tightened in steps")
+            else:
+                if not self._has_wind():
+                    raise InputError(f"the ramped guess needs a task with wind; task "
+                                     f"{task.name!r} has none")
+                family = wind_family(task)
+                self.reporter.stage("  ramped guess: the task without its wind, then the wind "
+                                    "applied in steps")
             mark = time.perf_counter()
             weights = self.spec.objective.weight_map
-            self._tightening = tighten(
-                self.spec.task, pairs, self._make_problem,
-                lambda problem: initial_guess(problem, "path"),
+            found = continue_task(
+                family, self._make_problem, lambda problem: initial_guess(problem, "path"),
                 lambda problem, free: run_ipopt(problem, free, weights), self.reporter.stage)
-            self.timings["tightened_s"] = time.perf_counter() - mark
-            if any(step.get("interrupted") for step in self._tightening.steps):
+            self._continued[strategy] = found
+            self.timings[f"{strategy}_s"] = time.perf_counter() - mark
+            if any(step.get("interrupted") for step in found.steps):
                 self.problem.stop_requested = True
-        return self._tightening
+        return self._continued[strategy]
 
     def _measure(self, problem, free: np.ndarray) -> dict:
         states, inputs = problem.unpack(free)
@@ -295,8 +319,9 @@ class _Run:
     def _finish(self, attempt: Attempt) -> Attempt:
         if attempt.strategy == "lifted" and self._lifted is not None:
             attempt = replace(attempt, lifted_from=dict(self._lifted.summary))
-        if attempt.strategy == "tightened" and self._tightening is not None:
-            attempt = replace(attempt, tightened_from=self._tightening.summary)
+        if attempt.strategy in CONTINUED and attempt.strategy in self._continued:
+            attempt = replace(attempt, **{f"{attempt.strategy}_from":
+                                          self._continued[attempt.strategy].summary})
         if attempt.strategy == "coarse" and self._coarse is not None:
             attempt = replace(attempt, coarse_from=dict(self._coarse.summary))
         return with_metrics(self.problem, attempt, self._measure)

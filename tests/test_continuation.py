@@ -1,17 +1,26 @@
-"""The tightened start: which bounds a task tightens, the continuation's steps (bisection
-on a stand-in problem with a known feasibility limit), bad input, and a small real
-no-counter-steer turn reached from the free turn."""
+"""The continuation starts: which bounds a task tightens, the continuation's steps
+(bisection on a stand-in problem with a known feasibility limit), bad input, a small real
+no-counter-steer turn reached from the free turn and a crosswind's wind ramped up."""
 from __future__ import annotations
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from nohands.cli import _continuation_notes
 from nohands.errors import InputError
 from nohands.ocp import Reporter, solve
+from nohands.ocp.continuation import (
+    MIN_STEP,
+    bound_family,
+    continue_task,
+    relaxed_task,
+    tightened_bounds,
+    wind_family,
+)
 from nohands.ocp.tasks import make_task
-from nohands.ocp.tightened import MIN_STEP, relaxed_task, tighten, tightened_bounds
 from nohands.units import kmh
 
 QUIET = Reporter(quiet=True)
@@ -68,7 +77,8 @@ def test_the_continuation_halves_a_failing_step_and_keeps_the_last_converged_poi
         return _attempt(np.maximum(free, lower), lower <= -0.3, lower)
 
     lines = []
-    found = tighten(task, pairs, _Problem, lambda p: np.zeros(5), solve_stand_in, lines.append)
+    found = continue_task(bound_family(task, pairs), _Problem, lambda p: np.zeros(5),
+                          solve_stand_in, lines.append)
     fractions = [s["fraction"] for s in found.steps]
     assert fractions[:4] == ["relaxed", 0.5, 1.0, 0.75]
     assert all(f == "relaxed" or f <= 1.0 for f in fractions)
@@ -83,8 +93,8 @@ def test_the_continuation_halves_a_failing_step_and_keeps_the_last_converged_poi
 
 def test_a_relaxed_task_that_fails_gives_no_reached_bounds():
     task = make_task("turn-no-countersteer")
-    found = tighten(task, {"steer": ((-1.0, 1.0), (0.0, 1.0))}, _Problem,
-                    lambda p: np.zeros(5), lambda p, f: _attempt(f, False, -1.0), print)
+    found = continue_task(bound_family(task, {"steer": ((-1.0, 1.0), (0.0, 1.0))}), _Problem,
+                          lambda p: np.zeros(5), lambda p, f: _attempt(f, False, -1.0), print)
     assert found.summary["reached"] is None and len(found.steps) == 1
     assert not found.stopped_short  # no evidence about the task: the fallback still runs
 
@@ -129,3 +139,55 @@ def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
     assert last["fraction"] == 1.0 and last["converged"]
     assert result.outcome.objective == pytest.approx(last["objective"], rel=1e-8)
     assert start["iterations"] <= 10  # warm: a few iterations at a small barrier
+
+
+def test_the_wind_family_poses_a_fraction_of_the_wind():
+    task = make_task("crosswind", speed=5.0)
+    family = wind_family(task)
+    assert family.easy.wind.scale == 0.0 and family.start == 0.0
+    posed, scale = family.at(0.25)
+    assert scale == 0.25 and posed.wind == replace(task.wind, scale=0.25)
+    assert posed.bounds == task.bounds and posed.final == task.final
+
+
+def test_a_crosswind_reached_by_ramping_its_wind(data_path):
+    """Single-Pin, default profile, 18 km/h on 40 nodes: ridden without wind first, then
+    with the wind in steps up to all of it; the task's own attempt stays at the last step's
+    optimum, and the steps' wind scales grow to the task's."""
+    result = solve("single-pin", "crosswind", speed=5.0, nodes=40, guess="ramped",
+                   max_iter=150, reporter=QUIET)
+    (start,) = result.starts
+    found = start["ramped_from"]
+    assert result.converged and found["fraction_reached"] == 1.0 and found["reached"] == 1.0
+    steps = found["steps"]
+    assert steps[0]["fraction"] == "relaxed" and steps[0]["wind_scale"] == 0.0
+    assert all(s["wind_scale"] == s["fraction"] for s in steps[1:])
+    assert steps[-1]["converged"] and steps[-1]["wind_scale"] == 1.0
+    assert result.outcome.objective == pytest.approx(steps[-1]["objective"], rel=1e-8)
+
+
+def test_the_ramped_guess_needs_wind(data_path):
+    with pytest.raises(InputError, match="the ramped guess needs a task with wind"):
+        solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=30, guess="ramped",
+              reporter=QUIET)
+
+
+def test_the_command_line_says_how_far_each_continuation_got():
+    def starts(**found):
+        return SimpleNamespace(starts=[{"strategy": "path"}] + [
+            {"strategy": name, f"{name}_from": value} for name, value in found.items()])
+
+    short = starts(tightened={"fraction_reached": 0.75, "reached": {"steer": [-0.1, 1.3]}},
+                   ramped={"fraction_reached": 0.6875, "reached": 0.6875})
+    notes = dict(_continuation_notes(short, short_only=True))
+    assert notes["tightened"].endswith("75 % of the way from the relaxed task to the task, "
+                                       "at -0.1 <= steer <= 1.3 (SI)")
+    assert notes["ramped"].endswith("69 % of the way from the task without wind to the task, "
+                                    "at wind scale 0.6875")
+    failed = starts(ramped={"fraction_reached": None, "reached": None})
+    assert _continuation_notes(failed) == [
+        ("ramped", "the ramped continuation's task without wind did not converge")]
+    reached = starts(ramped={"fraction_reached": 1.0, "reached": 1.0})
+    assert _continuation_notes(reached, short_only=True) == []
+    assert _continuation_notes(reached) == [
+        ("ramped", "the task reached by continuation from the task without wind")]
