@@ -78,9 +78,11 @@ def bound_family(task, pairs: dict) -> Family:
             (n, lo, hi) for n, (lo, hi) in bounds.items())), bounds
 
     return Family("tightened", relaxed_task(task, set(pairs)),
-                  {n: pair[0] for n, pair in pairs.items()}, at, "bounds", lambda bounds: (
-        ", ".join(f"{lo:.4g} <= {n} <= {hi:.4g}" for n, (lo, hi) in bounds.items()) +
-        "; SI"))
+                  {n: pair[0] for n, pair in pairs.items()}, at, "bounds", _bounds_text)
+
+
+def _bounds_text(bounds: dict) -> str:
+    return ", ".join(f"{lo:.4g} <= {n} <= {hi:.4g}" for n, (lo, hi) in bounds.items()) + "; SI"
 
 
 def wind_family(task) -> Family:
