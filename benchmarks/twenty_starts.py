@@ -1,4 +1,4 @@
-"""Is the default strategy's optimum the best one? Twenty starts on six cells (issue 12).
+"""Is the default strategy's optimum the best one? Twenty starts on seven cells (issue 12).
 
 For each cell the plain command (the default strategy: one start, calibration where the
 cell has a target RMS, the lifted start and the limited-memory fallback if needed) is run
@@ -48,6 +48,8 @@ CELLS = (
     ("Single-Pin turn without counter-steer (thesis-2025)",
      ["--model", "single-pin", "--task", "turn-no-countersteer", "--profile", "thesis-2025"],
      []),
+    ("Double-Pin turn without counter-steer (default)",
+     ["--model", "double-pin", "--task", "turn-no-countersteer"], []),
 )
 
 
