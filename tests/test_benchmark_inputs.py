@@ -58,7 +58,7 @@ def _missing_run(tmp_path: Path) -> Path:
     ("effort_measures.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
     ("effort_measures.py", ("--results", "{corrupt}/catalogue.sqlite"), "cannot read"),
     ("effort_measures.py", ("--keep", "{corrupt}/catalogue.sqlite/keep"), "cannot write"),
-    ("reference_turn.py", ("free",), "no reference code at"),
+    ("reference_code.py", ("lane-switch",), "no reference code at"),
     ("kkt_options.py", ("--bogus",), "unrecognized arguments: --bogus"),
     ("kkt_options.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
     ("kkt_options.py", ("--results", "{corrupt}/catalogue.sqlite"), "cannot read"),

@@ -1,16 +1,20 @@
-"""Driver: run the reference code's (mechmotum/no-hands-riding @ 8dfbf73) STRAIGHT_TURN
-for the Single-Pin model (SINGLE_PENDULUM, SIDELEAN seat, SEAT_TORQUE), free or without
-counter-steer, following opt_run.py's sequence (set_model, set_simulator, set_constraints,
-set_initial_guess, set_problem, problem.solve) and its metrics (create_plots' energy / RMS).
+"""Driver: run the reference code (mechmotum/no-hands-riding @ 8dfbf73) on one of its cells:
+the 90 deg turn (``STRAIGHT_TURN``), free or without counter-steer, or the double lane switch
+(``DOUBLE_LANE_SWITCH``, 2 m over 30 m), for a Pin-seat rider or Single-Torso, following
+opt_run.py's sequence (set_model, set_simulator, set_constraints, set_initial_guess,
+set_problem, problem.solve) and its metrics (create_plots' energy / RMS).
 
-Usage (the record and how each row was run: benchmarks/reference_turn.md)::
+Usage (the records and how each row was run: benchmarks/reference_turn.md,
+benchmarks/reference_lane_switch.md)::
 
     git clone https://github.com/mechmotum/no-hands-riding ref && git -C ref checkout 8dfbf73
-    NOHANDS_REFERENCE=ref .venv/bin/python benchmarks/reference_turn.py free|ncs \
-        [--init-guess RANDOM|ZEROS|INITIAL] [--seed N] [--drop-pitch-start] [--out DIR]
+    NOHANDS_REFERENCE=ref .venv/bin/python benchmarks/reference_code.py \
+        turn|turn-no-countersteer|lane-switch [--model M] [--duration S] [--tracking-weight W]
+        [--init-guess RANDOM|ZEROS|INITIAL] [--seed N] [--drop-pitch-start]
+        [--guess-from RUN/arrays.npz] [--ipopt KEY=VALUE ...] [--out DIR]
 
-Outputs (log, IPOPT's output, summary.json, solution) go to DIR, the built model is cached
-in the working directory (model_cache.pkl).
+Outputs (IPOPT's output, summary.json, solution) go to DIR; each built model is cached in the
+working directory (model_cache-<model>.pkl).
 
 Compatibility shims (no reference file is edited):
   * stub modules ``scienceplots`` and ``symmeplot`` (+ ``symmeplot.matplotlib``,
@@ -39,7 +43,7 @@ REF = os.path.abspath(os.environ.get("NOHANDS_REFERENCE", "ref"))
 
 def _exit(message: str) -> None:
     """One line on stderr and exit 2 (argparse's usage lines left out)."""
-    print(f"reference_turn.py: error: {message}", file=sys.stderr)
+    print(f"reference_code.py: error: {message}", file=sys.stderr)
     sys.exit(2)
 
 
@@ -133,7 +137,6 @@ from src.Optimization.opt_main import (  # noqa: E402
     DATA_DIR,
     DURATION,
     LATERAL_DISPLACEMENT,
-    NUM_NODES,
     STRAIGHT_LENGTH,
     TURN_RADIUS,
     WEIGHT,
@@ -148,13 +151,128 @@ from src.Optimization.opt_problem import (  # noqa: E402
 )
 from src.Optimization.opt_utils import check_config, create_plots  # noqa: E402
 
+# nohands model -> the reference's Metadata (opt_utils.check_config's combinations)
+MODELS = {
+    "single-pin": dict(model=Model.SINGLE_PENDULUM, seat_type=SeatType.SIDELEAN,
+                       torso_type=TorsoType.FIXED, steer_with=SteerWith.SEAT_TORQUE),
+    "double-pin": dict(model=Model.DOUBLE_PENDULUM, seat_type=SeatType.SIDELEAN,
+                       torso_type=TorsoType.PIN, steer_with=SteerWith.SEAT_AND_TORSO_TORQUE),
+    "triple-pin": dict(model=Model.TRIPLE_PENDULUM, seat_type=SeatType.SIDELEAN,
+                       torso_type=TorsoType.PIN, steer_with=SteerWith.UPPER_BODY_TORQUE),
+    "single-torso": dict(model=Model.SINGLE_PENDULUM, seat_type=SeatType.FIXED,
+                         torso_type=TorsoType.PIN, steer_with=SteerWith.TORSO_TORQUE),
+}
+TASKS = {"turn": Task.STRAIGHT_TURN, "turn-no-countersteer": Task.STRAIGHT_TURN,
+         "lane-switch": Task.DOUBLE_LANE_SWITCH}
+LANE_SWITCH_LATERAL = 2.0  # m: the thesis' double lane switch (opt_main's 6 m is the turn's)
+BICYCLE_NAMES = {  # the reference's bicycle coordinates and speeds -> nohands' names
+    "q1": "x", "q2": "y", "q3": "yaw", "q4": "roll", "q5": "pitch", "q6": "rear_wheel",
+    "q7": "steer", "q8": "front_wheel", "u1": "x_rate", "u2": "y_rate", "u3": "yaw_rate",
+    "u4": "roll_rate", "u5": "pitch_rate", "u6": "rear_wheel_rate", "u7": "steer_rate",
+    "u8": "front_wheel_rate"}
+JOINTS = ("seat", "torso", "neck")  # a rider coordinate's joint: the first of these in its name
+TORQUES = {"T_sls": "seat", "T_tor": "torso", "T_neck": "neck"}  # opt_model.set_model's inputs
+
+
+def _joint(name: str) -> str:
+    for joint in JOINTS:
+        if joint in name:
+            return joint
+    _exit(f"cannot map the reference's variable {name!r} onto a nohands joint")
+
+
+def _finite_positive(flag, value):
+    if value is not None and not (np.isfinite(value) and value > 0):
+        _exit(f"{flag} must be a finite positive number, got {value!r}")
+
+
+def _mapped_guess(prob, data, ours, joints):
+    """Our trajectories as the reference's free vector, mapped by name. A joint's coordinate
+    and its torque may each have the opposite positive sense: every sign pattern is tried
+    and the one with the smallest constraint violation kept. Returns (violation, signs:
+    joint -> (coordinate sign, torque sign), vector, constraints)."""
+    import itertools
+
+    names = [str(n) for n in ours["state_names"]]
+    nodes = data.metadata.num_nodes
+    if ours["states"].shape[0] != nodes:
+        _exit(f"--guess-from has {ours['states'].shape[0]} nodes, the reference {nodes}")
+    ours_rider = {}  # joint -> (angle column, rate column)
+    for j in joints:
+        lean = [n for n in names if n.startswith(j) and not n.endswith("_rate")]
+        if len(lean) != 1:
+            _exit(f"--guess-from has no single {j} coordinate (states: {', '.join(names)})")
+        ours_rider[j] = (names.index(lean[0]), names.index(lean[0] + "_rate"))
+    our_inputs = [str(n) for n in ours["input_names"]]
+    best = None
+    for flat in itertools.product((1.0, -1.0), repeat=2 * len(joints)):
+        signs = {j: flat[2 * k:2 * k + 2] for k, j in enumerate(joints)}
+        states = np.zeros((len(data.x), nodes))
+        for i, xi in enumerate(data.x):
+            if xi.name in BICYCLE_NAMES:
+                states[i] = ours["states"][:, names.index(BICYCLE_NAMES[xi.name])]
+            else:
+                j = _joint(xi.name)
+                column = ours_rider[j][0 if "_q" in xi.name else 1]
+                states[i] = signs[j][0] * ours["states"][:, column]
+        inputs = np.zeros((len(data.r), nodes))
+        for i, ri in enumerate(data.r):
+            j = TORQUES.get(ri.name) or _exit(f"cannot map the reference's input {ri.name!r}")
+            inputs[i] = signs[j][1] * ours["inputs"][:, our_inputs.index(f"{j}_torque")]
+        cand = np.concatenate((states.ravel(), inputs.ravel()))
+        con = prob.con(cand)
+        viol, worst = float(np.max(np.abs(con))), int(np.argmax(np.abs(con)))
+        row, node = divmod(worst, nodes - 1)  # opty: each equation's N - 1 intervals
+        where = f"equation {row} ({data.x[row]}' row), interval {node}" if \
+            row < len(data.x) else f"instance constraint {worst - len(data.x) * (nodes - 1)}"
+        print(f"guess from ours, signs {signs}: max|con| {viol:.3g} at {where}", flush=True)
+        if best is None or viol < best[0]:
+            best = (viol, signs, cand, con)
+    return best
+
+
+def _load_model(metadata, cache):
+    """The reference's built model and simulator, from ``cache`` when it was built for the
+    same model (set_model and set_simulator read only the model fields of Metadata)."""
+    if os.path.exists(cache):
+        with open(cache, "rb") as f:
+            cached = cp.load(f)
+        same = dict(init_guess=metadata.init_guess, task=metadata.task,
+                    duration=metadata.duration, num_nodes=metadata.num_nodes,
+                    lateral_displacement=metadata.lateral_displacement,
+                    weight=metadata.weight, weight_tr=metadata.weight_tr,
+                    weight_ct=metadata.weight_ct)
+        if replace(cached.metadata, **same) == metadata:
+            cached.metadata = metadata
+            print("reloaded the model from", cache, flush=True)
+            return cached, {}
+    data = DataStorage(metadata)
+    timings = {}
+    for step in (set_model, set_simulator):
+        start = time.perf_counter()
+        step(data)
+        timings[f"{step.__name__}_s"] = time.perf_counter() - start
+    try:
+        with open(cache, "wb") as f:
+            cp.dump(data, f)
+    except Exception as exc:
+        print("could not cache the model:", exc, flush=True)
+    return data, timings
+
 
 def main():
     import warnings
     warnings.filterwarnings("ignore", category=RuntimeWarning)
     ap = argparse.ArgumentParser()
     ap.error = _exit
-    ap.add_argument("variant", choices=["free", "ncs"])
+    ap.add_argument("task", choices=list(TASKS))
+    ap.add_argument("--model", default="single-pin", choices=list(MODELS))
+    ap.add_argument("--duration", type=float, default=None,
+                    help="s; default: opt_main's 5 s for the turn, 7.8 s for the lane switch")
+    ap.add_argument("--nodes", type=int, default=None,
+                    help="default: 50 per second, as opt_main")
+    ap.add_argument("--tracking-weight", type=float, default=None,
+                    help="w_t, W = w_t^2 / (1 + w_t^2); default: opt_main's 1000")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--init-guess", default="RANDOM", choices=[g.name for g in InitGuess])
     ap.add_argument("--out", default=None)
@@ -170,18 +288,44 @@ def main():
                          "[10, 40] deg")
     ap.add_argument("--max-iter", type=int, default=None,
                     help="IPOPT max_iter; default: not set (IPOPT's 3000), as the reference")
+    ap.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
+                    help="another IPOPT option (numbers as numbers), e.g. mu_init=1e-6 to "
+                         "start near --guess-from's point; default: none, as the reference")
     args = ap.parse_args()
     if args.max_iter is not None and not args.max_iter >= 1:
         _exit(f"--max-iter must be at least 1, got {args.max_iter}")
+    options = {}
+    for item in args.ipopt:
+        key, sep, value = item.partition("=")
+        if not (sep and key and value):
+            _exit(f"--ipopt takes KEY=VALUE, got {item!r}")
+        try:
+            options[key] = int(value) if value.lstrip("+-").isdigit() else float(value)
+        except ValueError:
+            options[key] = value
+    if args.nodes is not None and not args.nodes >= 2:
+        _exit(f"--nodes must be at least 2, got {args.nodes}")
+    _finite_positive("--duration", args.duration)
+    _finite_positive("--tracking-weight", args.tracking_weight)
+    if args.ncs_steer_only and args.task != "turn-no-countersteer":
+        _exit("--ncs-steer-only is for the task turn-no-countersteer")
     ours = None
     if args.guess_from:  # read before the minutes of set-up
         try:
             with np.load(args.guess_from) as arrays:
-                ours = {key: arrays[key] for key in ("state_names", "states", "inputs")}
+                ours = {key: arrays[key] for key in ("state_names", "states", "inputs",
+                                                     "input_names")}
         except (OSError, ValueError, KeyError, EOFError) as error:
             _exit(f"cannot read --guess-from {args.guess_from}: {error}")
-    name = f"ref-{args.variant}-{args.init_guess.lower()}-s{args.seed}"
-    out = args.out or os.path.join(WORK, name + ("-nopitch" if args.drop_pitch_start else ""))
+    lane = args.task == "lane-switch"
+    duration = args.duration or (7.8 if lane else DURATION)
+    nodes = args.nodes or round(duration * 50)  # as nohands (opt_main: int(DURATION * 50))
+    w_t = args.tracking_weight
+    weight = WEIGHT if w_t is None else w_t ** 2 / (1.0 + w_t ** 2)
+    guess = "ours" if ours is not None else f"{args.init_guess.lower()}-s{args.seed}"
+    name = f"ref-{args.model}-{args.task}-{guess}" + ("-nopitch" if args.drop_pitch_start
+                                                       else "")
+    out = args.out or os.path.join(WORK, name)
     try:
         os.makedirs(out, exist_ok=True)
     except OSError as error:
@@ -189,47 +333,25 @@ def main():
 
     metadata = Metadata(
         bicycle_only=False, model_upper_body=True, model_torso=True, model_head=True,
-        model_legs=False, sprung_steering=False,
-        model=Model.SINGLE_PENDULUM, seat_type=SeatType.SIDELEAN, torso_type=TorsoType.FIXED,
-        steer_with=SteerWith.SEAT_TORQUE, task=Task.STRAIGHT_TURN,
+        model_legs=False, sprung_steering=False, **MODELS[args.model], task=TASKS[args.task],
         init_guess=InitGuess[args.init_guess], parameter_data_dir=DATA_DIR,
         bicycle_parametrization="Browser", rider_parametrization="Jason",
-        duration=DURATION, lateral_displacement=LATERAL_DISPLACEMENT,
-        straight_length=STRAIGHT_LENGTH, turn_radius=TURN_RADIUS, num_nodes=NUM_NODES,
-        weight=WEIGHT, weight_tr=WEIGHT_TR, weight_ct=WEIGHT_CT)
+        duration=duration,
+        lateral_displacement=LANE_SWITCH_LATERAL if lane else LATERAL_DISPLACEMENT,
+        straight_length=STRAIGHT_LENGTH, turn_radius=TURN_RADIUS, num_nodes=nodes,
+        weight=weight, weight_tr=WEIGHT_TR, weight_ct=WEIGHT_CT)
     print("METADATA:", metadata, flush=True)
     check_config(DataStorage(metadata))
-    timings = {}
+    start = time.perf_counter()
+    data, timings = _load_model(metadata, os.path.join(WORK, f"model_cache-{args.model}.pkl"))
+    timings["model_s"] = time.perf_counter() - start
 
-    def timed(step, data):
+    def timed(step):
         start = time.perf_counter()
         step(data)
         timings[f"{step.__name__}_s"] = time.perf_counter() - start
 
-    cache = os.path.join(WORK, "model_cache.pkl")
-    data = None
-    if os.path.exists(cache):
-        t0 = time.perf_counter()
-        with open(cache, "rb") as f:
-            cached = cp.load(f)
-        # the model and simulator do not depend on the initial guess
-        if replace(cached.metadata, init_guess=metadata.init_guess) == metadata:
-            cached.metadata = metadata
-            data = cached
-            timings["reload_model_s"] = time.perf_counter() - t0
-            print("reloaded the model from", cache, flush=True)
-    if data is None:
-        data = DataStorage(metadata)
-        timed(set_model, data)
-        timed(set_simulator, data)
-        try:
-            with open(cache, "wb") as f:
-                cp.dump(data, f)
-        except Exception as exc:
-            print("could not cache the model:", exc, flush=True)
-
-    timed(set_constraints, data)
-
+    timed(set_constraints)
     steer, yaw = data.bicycle.q[6], data.bicycle.q[2]
     if args.drop_pitch_start:
         import sympy.physics.mechanics as me
@@ -243,7 +365,7 @@ def main():
             xi.replace(t, tf) - v for xi, v in c.final_state_constraints.items())
         data.constraints = replace(c, initial_state_constraints=init, instance_constraints=inst)
         print("dropped q5(t1) = 0 and u5(t1) = 0; instance constraints:", len(inst), flush=True)
-    if args.variant == "ncs":
+    if args.task == "turn-no-countersteer":
         # No counter-steer: steer and yaw kept on the turn's side (the reference turns to
         # positive y / positive yaw; positive steer turns that way). Upper bounds kept as the
         # reference's (70 deg, 180 deg). The reference snapshot has no such option itself.
@@ -254,60 +376,42 @@ def main():
         data.constraints = replace(data.constraints, bounds=b)
     print("steer bounds:", data.constraints.bounds[steer], "yaw bounds:",
           data.constraints.bounds[yaw], flush=True)
+    print("states:", [str(s) for s in data.x], "inputs:", [str(s) for s in data.r],
+          flush=True)
 
     np.random.seed(args.seed)
-    timed(set_initial_guess, data)
-    timed(set_problem, data)
+    timed(set_initial_guess)
+    timed(set_problem)
     prob = data.problem
     ipopt_log = os.path.join(out, "ipopt.txt")
     prob.add_option("output_file", ipopt_log)
     if args.max_iter is not None:
         prob.add_option("max_iter", args.max_iter)
+    for key, value in options.items():
+        try:
+            prob.add_option(key, value)
+        except (TypeError, ValueError) as error:
+            _exit(f"IPOPT refused --ipopt {key}={value}: {error}")
 
     if ours is not None:
-        names = [str(n) for n in ours["state_names"]]
-        nodes = data.metadata.num_nodes
-        assert ours["states"].shape[0] == nodes
-        our_name = {
-            "q1": "x", "q2": "y", "q3": "yaw", "q4": "roll", "q5": "pitch", "q6": "rear_wheel",
-            "q7": "steer", "q8": "front_wheel", "seat_q": "seat_lean",
-            "u1": "x_rate", "u2": "y_rate", "u3": "yaw_rate", "u4": "roll_rate",
-            "u5": "pitch_rate", "u6": "rear_wheel_rate", "u7": "steer_rate",
-            "u8": "front_wheel_rate", "seat_u": "seat_lean_rate"}
-        best = None
-        for sign in (1.0, -1.0):
-            states = np.zeros((len(data.x), nodes))
-            for i, xi in enumerate(data.x):
-                nm = our_name[xi.name]
-                states[i] = ours["states"][:, names.index(nm)] * (
-                    sign if nm.startswith("seat") else 1.0)
-            inputs = ours["inputs"][:, 0][None, :] * sign
-            cand = np.concatenate((states.ravel(), inputs.ravel()))
-            viol = float(np.max(np.abs(prob.con(cand))))
-            print(f"guess from {args.guess_from}, seat sign {sign:+.0f}: max|con| {viol:.3g}",
-                  flush=True)
-            if best is None or viol < best[0]:
-                best = (viol, sign, cand)
-        data.initial_guess = best[2]
-        timings["guess_from_seat_sign"] = best[1]
+        joints = sorted({_joint(xi.name) for xi in data.x if xi.name not in BICYCLE_NAMES},
+                        key=JOINTS.index)
+        _, signs, data.initial_guess, con = _mapped_guess(prob, data, ours, joints)
+        np.save(os.path.join(out, "guess_constraints.npy"), con)  # c of the mapped start
+        timings["guess_from_joint_signs"] = {j: {"coordinate": c, "torque": t}
+                                             for j, (c, t) in signs.items()}
     x0 = data.initial_guess
-    g0 = prob.con(x0)
-    start_viol = float(np.max(np.abs(g0)))
+    start_viol = float(np.max(np.abs(prob.con(x0))))
     start_obj = float(prob.obj(x0))
-    print(f"start: obj {start_obj:.6g}, max|con| {start_viol:.6g}", flush=True)
+    print(f"start: obj {start_obj:.17g}, max|con| {start_viol:.6g}", flush=True)
 
     t0 = time.perf_counter()
     data.solution, info = prob.solve(x0)
     timings["solve_s"] = time.perf_counter() - t0
 
-    g = prob.con(data.solution)
-    final_viol = float(np.max(np.abs(g)))
+    final_viol = float(np.max(np.abs(prob.con(data.solution))))
     np.save(os.path.join(out, "solution.npy"), data.solution)
     np.save(os.path.join(out, "initial_guess.npy"), x0)
-    with open(os.path.join(out, "info.json"), "w") as f:
-        json.dump(dict(status=int(info["status"]), status_msg=str(info["status_msg"]),
-                       obj_val=float(info["obj_val"]), solve_s=timings["solve_s"],
-                       start_max_abs_con=start_viol, final_max_abs_con=final_viol), f)
 
     # IPOPT's own log: iterations, last inf_pr, hessian approximation
     with open(ipopt_log) as f:
@@ -316,8 +420,6 @@ def main():
     m_it = re.search(r"Number of Iterations\.+:\s*(\d+)", log)
     m_exit = re.search(r"EXIT: (.*)", log)
     m_hess = re.search(r"hessian_approximation\s*=\s*(\S+)", log)
-    last = iters[-1] if iters else None
-    first = iters[0] if iters else None
 
     # Reference metrics (create_plots), its own prints silenced
     buf = io.StringIO()
@@ -326,13 +428,11 @@ def main():
     energy, rms, speed_kmh = float(res[0]), float(res[1]), float(res[2])
     x_arr, r_arr = data.solution_state, data.solution_input
     dt_ref = data.metadata.duration / data.metadata.num_nodes
-    # Other energy-like numbers, for comparison with the thesis' 'energy'
-    sum_sq_torque = float(dt_ref * np.sum(r_arr ** 2))
     steer_deg = np.rad2deg(x_arr[list(data.x).index(steer)])
     yaw_deg = np.rad2deg(x_arr[list(data.x).index(yaw)])
     summary = dict(
-        variant=args.variant, init_guess=args.init_guess, seed=args.seed, shims=SHIMS,
-        drop_pitch_start=args.drop_pitch_start, guess_from=args.guess_from,
+        task=args.task, model=args.model, init_guess=args.init_guess, seed=args.seed,
+        shims=SHIMS, drop_pitch_start=args.drop_pitch_start, guess_from=args.guess_from,
         ncs_steer_only=args.ncs_steer_only,
         steer_bounds=[float(v) for v in data.constraints.bounds[steer]],
         yaw_bounds=[float(v) for v in data.constraints.bounds[yaw]],
@@ -345,16 +445,17 @@ def main():
         "limited-memory (cyipopt: no hessian callback)",
         objective=float(info["obj_val"]), start_objective=start_obj,
         start_max_abs_con=start_viol, final_max_abs_con=final_viol,
-        ipopt_first_row=first, ipopt_last_row=last,
+        ipopt_first_row=iters[0] if iters else None, ipopt_last_row=iters[-1] if iters else None,
         energy_J_ref=energy, rms_m_ref=rms, avg_speed_kmh_ref=speed_kmh,
-        dt_sum_sq_torque=sum_sq_torque,
+        dt_sum_sq_torque=float(dt_ref * np.sum(r_arr ** 2)),
         torque_min=float(r_arr.min()), torque_max=float(r_arr.max()),
         steer_min_deg=float(steer_deg.min()), steer_max_deg=float(steer_deg.max()),
         steer_min_deg_from_node2=float(steer_deg[2:].min()),
         yaw_min_deg=float(yaw_deg.min()),
-        x_order=[str(s) for s in data.x], inputs=[str(s) for s in data.r],
+        ipopt_options=options, x_order=[str(s) for s in data.x],
+        inputs=[str(s) for s in data.r],
         timings=timings, num_nodes=data.metadata.num_nodes, duration=data.metadata.duration,
-        weight=data.metadata.weight,
+        weight=data.metadata.weight, tracking_weight=w_t,
     )
     print(json.dumps(summary, indent=1), flush=True)
     with open(os.path.join(out, "summary.json"), "w") as f:
