@@ -925,21 +925,24 @@ def _continuation_notes(result, short_only: bool = False) -> list[tuple[str, str
     """(strategy, what its continuation reached) for each tightened or ramped continuation
     among the starts (steps in record.json); with ``short_only`` only those that stopped
     short of the task."""
+    from nohands.ocp.continuation import CONTINUED
+
     notes = []
-    for strategy in ("tightened", "ramped"):
+    for strategy in CONTINUED:
         found = next((s[f"{strategy}_from"] for s in result.starts
                       if s.get(f"{strategy}_from")), None)
         if found is None:
             continue
-        fraction, easy = found["fraction_reached"], (
-            "relaxed task" if strategy == "tightened" else "task without wind")
+        fraction, reached = found["fraction_reached"], found["reached"]
+        easy = "relaxed task" if strategy == "tightened" else "task without wind"
         if fraction is None:
             notes.append((strategy, f"the {strategy} continuation's {easy} did not converge"))
         elif fraction < 1.0:
-            reached = found["reached"]
-            at = ", ".join(f"{lo:.4g} <= {name} <= {hi:.4g}" for name, (lo, hi) in
-                           reached.items()) + " (SI)" if strategy == "tightened" else \
-                f"wind scale {reached:.4g}"
+            if strategy == "tightened":
+                at = ", ".join(f"{lo:.4g} <= {name} <= {hi:.4g}"
+                               for name, (lo, hi) in reached.items()) + " (SI)"
+            else:
+                at = f"wind scale {reached:.4g}"
             notes.append((strategy, f"the {strategy} continuation stopped "
                                     f"{100 * fraction:.0f} % of the way from the {easy} to the "
                                     f"task, at {at}"))

@@ -24,7 +24,6 @@ from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.coarse import CoarseOptimum, coarse_levels, coarse_optimum
 from nohands.ocp.continuation import (
-    CONTINUED,
     Continuation,
     bound_family,
     continue_task,
@@ -319,7 +318,7 @@ class _Run:
     def _finish(self, attempt: Attempt) -> Attempt:
         if attempt.strategy == "lifted" and self._lifted is not None:
             attempt = replace(attempt, lifted_from=dict(self._lifted.summary))
-        if attempt.strategy in CONTINUED and attempt.strategy in self._continued:
+        if attempt.strategy in self._continued:  # a tightened or ramped start
             attempt = replace(attempt, **{f"{attempt.strategy}_from":
                                           self._continued[attempt.strategy].summary})
         if attempt.strategy == "coarse" and self._coarse is not None:
