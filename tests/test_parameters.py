@@ -254,3 +254,16 @@ def test_parameters_cache(tmp_path, monkeypatch, data_path):
     load_parameters(data_dir=data)
     assert len(list(entries.glob("*.pkl"))) == 2
     parameters._load.cache_clear()
+
+
+def test_thesis_welded_seat_places_the_upper_body_as_the_reference(data_path):
+    """Single-Torso under thesis-2025: the mass centres where the reference code's model puts
+    them upright (its FixedSeat pitches the pelvis 0.01 rad from the rear frame; evaluated
+    from mechmotum/no-hands-riding at 8dfbf73's built model, benchmarks/reference_lane_switch.md):
+    the spine 23.5 deg back, not forward."""
+    par = load_parameters("Browser", "Jason", "thesis-2025", parse_model("single-torso"))
+    reference = {"lower_torso": (0.122802, -1.132759), "upper_torso": (-0.020877, -1.463625),
+                 "head": (-0.059273, -1.552043)}  # m, benchmark frame (x, z) at upright
+    for name, (x, z) in reference.items():
+        com = getattr(par.rider, name).com_array
+        assert com[[0, 2]] == pytest.approx((x, z), abs=2e-6), name

@@ -70,6 +70,7 @@ HEAD = ("s6", "s7")
 LEGS = ("J1", "J2", "K1", "K2")
 
 SEAT_AXIS_PITCH = -0.2  # rad about the rear-frame y axis, from the rear-frame x axis
+WELD_SEAT_PITCH = 0.01  # rad, the same for the reference's welded seat (FixedSeat's pitch)
 JOINT_AXIS_TILT = 0.01  # rad, torso and neck lean axes relative to the body below
 SHIFT_FACTOR = 6.98  # rad/m, CombiJoint: 40 deg of lean per 10 cm of slide (motion capture)
 JOINT_DAMPING = 10.0  # N m s/rad (thesis App. B)
@@ -518,7 +519,7 @@ def _computed(bicycle: str, rider: str | None, profile: str, spec: RiderSpec,
     if profile == "default":
         rider_par, bench, legs = _default_rider(human, frame, bicycle_bench, masses)
     else:
-        rider_par, bench, legs = _reference_rider(human, frame, bicycle_bench, bicycle, spec,
+        rider_par, bench, legs = _reference_rider(human, frame, bicycle_bench, spec,
                                                   masses)
     # the rider's frames are pitched from the rear frame's axes, which turn with lam (Moore's
     # convention): the seat's axes stay where the data set's head angle puts them
@@ -799,17 +800,15 @@ def _leg(human, frame: _Frame, side: str, scale: float = 1.0) -> Leg:
                axes=tuple(turned))
 
 
-def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float], bicycle: str,
+def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float],
                      spec: RiderSpec, masses: dict[str, float]):
     """The reference code's effective rider (SPEC section 6, items 2-5)."""
     from yeadon.inertia import rotate_inertia
 
     meas = human.meas
-    if spec.seat == "weld":  # the reference welds the pelvis at -(lambda + somersault) - offset
-        offset = 0.125 if bicycle == "Browser" else 0.1
-        pitch = -(frame.seat_lam + human.CFG["somersault"]) - offset
-    else:
-        pitch = SEAT_AXIS_PITCH
+    # the pelvis frame pitched from the rear frame: symbrim's FixedSeat at the reference's
+    # pitch constant for a welded seat, the seat's lean-axis angle otherwise
+    pitch = WELD_SEAT_PITCH if spec.seat == "weld" else SEAT_AXIS_PITCH
     dcm = frame.rider_dcm(pitch)
     down = dcm[2]  # the rider frame's z axis (down the spine) in benchmark axes
 
