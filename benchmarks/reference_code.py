@@ -164,6 +164,7 @@ MODELS = {
 }
 TASKS = {"turn": Task.STRAIGHT_TURN, "turn-no-countersteer": Task.STRAIGHT_TURN,
          "lane-switch": Task.DOUBLE_LANE_SWITCH}
+MAX_NODES = 5000  # 100 s at 50 per second: the reference's opty build takes minutes at 700
 LANE_SWITCH_LATERAL = 2.0  # m: the thesis' double lane switch (opt_main's 6 m is the turn's)
 BICYCLE_NAMES = {  # the reference's bicycle coordinates and speeds -> nohands' names
     "q1": "x", "q2": "y", "q3": "yaw", "q4": "roll", "q5": "pitch", "q6": "rear_wheel",
@@ -303,8 +304,6 @@ def main():
             options[key] = int(value) if value.lstrip("+-").isdigit() else float(value)
         except ValueError:
             options[key] = value
-    if args.nodes is not None and not args.nodes >= 2:
-        _exit(f"--nodes must be at least 2, got {args.nodes}")
     _finite_positive("--duration", args.duration)
     _finite_positive("--tracking-weight", args.tracking_weight)
     if args.ncs_steer_only and args.task != "turn-no-countersteer":
@@ -320,6 +319,9 @@ def main():
     lane = args.task == "lane-switch"
     duration = args.duration or (7.8 if lane else DURATION)
     nodes = args.nodes or round(duration * 50)  # as nohands (opt_main: int(DURATION * 50))
+    if not 2 <= nodes <= MAX_NODES:
+        _exit(f"the grid must have 2 to {MAX_NODES} nodes (--nodes, or 50 per second of "
+              f"--duration), got {nodes}")
     w_t = args.tracking_weight
     weight = WEIGHT if w_t is None else w_t ** 2 / (1.0 + w_t ** 2)
     guess = "ours" if ours is not None else f"{args.init_guess.lower()}-s{args.seed}"
