@@ -135,10 +135,10 @@ def continue_task(family: Family, make_problem: Callable, guess: Callable, solve
     report(_line(family, steps[-1]))
     if not attempt.converged or attempt.interrupted:
         return Continuation(family.key, attempt.free, steps)
-    relaxed, free, done, step = attempt.free, attempt.free, 0.0, FIRST_STEP
+    easy_optimum, free, done, step = attempt.free, attempt.free, 0.0, FIRST_STEP
     while done < 1.0 and step >= MIN_STEP:
         fraction = min(1.0, done + step)
-        task, posed = family.at(fraction, easy, relaxed)
+        task, posed = family.at(fraction, easy, easy_optimum)
         problem = make_problem(task)
         lower, upper = problem.bound_arrays()
         attempt = solve(problem, np.clip(free, lower, upper))
