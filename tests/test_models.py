@@ -171,6 +171,46 @@ def test_steer_spring_direction(models, data_path, profile, sign):
     assert np.sign(steer_accel) == sign and abs(steer_accel) > 1e-3
 
 
+@pytest.mark.parametrize("profile", ["default", "thesis-2025"])
+def test_torso_and_neck_load_axes(models, data_path, profile):
+    """The generalised forces of the torso and neck torques and dampers (Triple-Pin, torso
+    lean 0.4, neck lean -0.3 rad): about the lean axis (default), or the reference code's
+    turning axes under thesis-2025: the torque's doubled copies give ``T (cos(q - tilt) +
+    cos(tilt))``, the damper ``-c u cos(q - tilt)`` (docs/profiles.md)."""
+    model = models("triple-pin")
+    values = model.values(load_parameters("Browser", "Jason", profile))
+    undamped = {s: (0.0 if s.name.endswith("spring_damper_c") else v)
+                for s, v in values.items()}
+    dyn, names = numpy_equations(model)["dyn"], list(model.coordinates)
+    joints = {"torso_lean": 0.4, "neck_lean": -0.3}
+
+    def residual(vals, torques, rates):
+        q, u = np.full(len(names), 0.1), np.zeros(len(names))
+        for (name, angle), rate in zip(joints.items(), rates, strict=True):
+            q[names.index(name)], u[names.index(name)] = angle, rate
+        return np.ravel(dyn(q, u, np.zeros(len(names)), np.array([0.0, *torques]),
+                            constant_values(model, vals))).astype(float)
+
+    base = residual(values, (0.0, 0.0), (0.0, 0.0))
+    for j, (name, angle) in enumerate(joints.items()):
+        tilt = next(v for s, v in values.items() if s.name.endswith("axis_tilt")
+                    and s.name.startswith(name.split("_")[0]))
+        c = next(v for s, v in values.items() if s.name.endswith("spring_damper_c")
+                 and s.name.startswith(name.split("_")[0]))
+        unit = np.eye(2)[j]
+        torque = residual(values, unit, (0.0, 0.0)) - base
+        damper = residual(values, (0.0, 0.0), unit) - residual(undamped, (0.0, 0.0), unit)
+        if profile == "default":
+            expected_torque, expected_damper = 1.0, -c
+        else:
+            expected_torque = np.cos(angle - tilt) + np.cos(tilt)
+            expected_damper = -c * np.cos(angle - tilt)
+        (row,) = np.flatnonzero(np.abs(torque) > 1e-12)
+        assert torque[row] == pytest.approx(expected_torque, rel=1e-12), name
+        np.testing.assert_allclose(np.delete(damper, row), 0.0, atol=1e-12)
+        assert damper[row] == pytest.approx(expected_damper, rel=1e-12), name
+
+
 def test_rigid_rider_is_a_rigid_body(models, data_path):
     """The all-weld rider has the eigenvalues of the bicycle with its segments combined into
     the rear frame (so the joints, points and frames place every segment correctly)."""

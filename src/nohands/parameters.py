@@ -201,6 +201,9 @@ class RiderParameters:
                                  "neck": JOINT_DAMPING, "hip": 0.0, "knee": 0.0,
                                  "hip_adduction": JOINT_DAMPING})
     torque_gain: float = 1.0
+    # the reference code's pin torso and neck loads (thesis-2025): the damper and half the
+    # torque about an axis turning with the joint, the other half about the parent's x axis
+    turning_load_axes: bool = False
     legs: Legs | None = None  # the pedalling legs (their mass is ``Parameters.legs_mass``)
 
     @property
@@ -843,7 +846,8 @@ def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float],
         shoulder_point=tuple(upper_com - shoulder_height * down),
         head_top=tuple(head_com - (meas["Ls8L"] - meas["Ls6L"]) * down), **_widths(human),
         frame_pitch=pitch,
-        damping={"seat": damping, "torso": damping, "neck": damping}, torque_gain=2.0)
+        damping={"seat": damping, "torso": damping, "neck": damping}, torque_gain=2.0,
+        turning_load_axes=True)
     rear = _benchmark_segment(bicycle_bench, "B")
     rear = Segment.from_arrays(rear.mass + legs.mass, rear.com_array,
                                rear.inertia_array + legs.inertia_array)

@@ -6,9 +6,10 @@ importing symbrim, so checking a run, its cache keys and its constants' values l
 fraction of the time the components take; only forming the equations needs the components.
 
 ``RiderJointMixin`` lists a joint's dofs in ``dofs``, gives each actuated dof's torque axis
-(``actuation(i)``) and its constants' values (``parameter_values``: a dof's stiffness and
-damping are the rider's ``stiffness``/``damping`` under ``place + tag``, e.g.
-``torso_twist``, else under ``place``; the joint's own symbols from ``_joint_values``).
+(``actuation(i)``; ``load_axes(i)`` where its torque and spring-damper act about other axes)
+and its constants' values (``parameter_values``: a dof's stiffness and damping are the
+rider's ``stiffness``/``damping`` under ``place + tag``, e.g. ``torso_twist``, else under
+``place``; the joint's own symbols from ``_joint_values``).
 """
 from __future__ import annotations
 
@@ -86,6 +87,12 @@ class RiderJointMixin:
             raise NotImplementedError(f"{type(self).__name__} has no actuated dof {index}")
         return (self.lean_axis, *self.lean_frames)
 
+    def load_axes(self, index: int) -> tuple[Vector, Vector]:
+        """(torque axis, spring-damper axis) of actuated dof ``index``: both the axis of
+        ``actuation(index)``."""
+        axis = self.actuation(index)[0]
+        return axis, axis
+
     @property
     def lean_joint(self) -> PinJoint:
         """The pin joint."""
@@ -112,6 +119,9 @@ def _lean(name: str, where: str, limit_deg: float) -> Dof:
 
 _ALPHA = ("Pitch of the rider frames (and the seat lean axis) w.r.t. the rear frame.", "rad")
 _TILT = ("Tilt of the lean axis about the y axis of the body below.", "rad")
+_TURN = ("1 if the joint's damper and half its torque act about the parent's x axis turned by "
+         "the joint's angle about y, the other half about the parent's x axis (the reference "
+         "code's loads, thesis-2025); 0 if both act about the lean axis.", "-")
 
 
 # --- seat -------------------------------------------------------------------------------------
@@ -160,11 +170,12 @@ class PinTorsoJoint(RiderJointMixin):
 
     place = "torso"
     dofs = (_lean("torso_lean", "upper torso relative to the lower torso", 45.0),)
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT}
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT,
+                                                                 "axis_turn": _TURN}
 
     @classmethod
     def _joint_values(cls, rider) -> dict[str, float]:
-        return {"axis_tilt": rider.torso_axis_tilt}
+        return {"axis_tilt": rider.torso_axis_tilt, "axis_turn": float(rider.turning_load_axes)}
 
 
 class SphericalTorsoJoint(RiderJointMixin):
@@ -199,11 +210,12 @@ class PinNeck(RiderJointMixin):
 
     place = "neck"
     dofs = (_lean("neck_lean", "head relative to the upper torso", 60.0),)
-    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT}
+    symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {"axis_tilt": _TILT,
+                                                                 "axis_turn": _TURN}
 
     @classmethod
     def _joint_values(cls, rider) -> dict[str, float]:
-        return {"axis_tilt": rider.neck_axis_tilt}
+        return {"axis_tilt": rider.neck_axis_tilt, "axis_turn": float(rider.turning_load_axes)}
 
 
 class WeldNeck(RiderJointMixin):

@@ -4,7 +4,8 @@ force.
 Sign conventions (all torques act on the child body, the reaction on the parent):
 
 * rider joints: torque ``gain * T`` about the joint's lean axis, spring-damper
-  ``-k (q - q_ref) - c u``; ``gain`` (``rider_torque_gain``) is 1 for physical torques;
+  ``-k (q - q_ref) - c u``; ``gain`` (``rider_torque_gain``) is 1 for physical torques
+  (the axes are the joint's ``load_axes``: thesis-2025's pin torso and neck turn them);
 * steer: the spring-damper torque on the front frame about the steer axis is
   ``-k (q7 - q_ref) - c u7``, so ``k > 0`` restores; a hands-on steer torque is positive in
   the direction of positive steer;
@@ -50,9 +51,10 @@ class JointTorque(LoadGroupBase):
 
     def _define_loads(self) -> None:
         for i in self.parent.actuated_dofs():
-            axis, child, parent = self.parent.actuation(i)
+            _, child, parent = self.parent.actuation(i)
             torque = TORQUE_GAIN * self.symbols[f"T{self.parent.dofs[i].tag}"]
-            self.system.add_actuators(TorqueActuator(torque, axis, child, parent))
+            self.system.add_actuators(TorqueActuator(torque, self.parent.load_axes(i)[0],
+                                                     child, parent))
 
     @property
     def inputs(self) -> dict[str, object]:
@@ -88,8 +90,9 @@ class JointSpringDamper(LoadGroupBase):
             tag = self.parent.dofs[i].tag
             k, c, q_ref = (self.symbols[f"{name}{tag}"] for name in ("k", "c", "q_ref"))
             torque = -k * (self.parent.q[i] - q_ref) - c * self.parent.u[i]
-            axis, child, parent = self.parent.actuation(i)
-            self.system.add_actuators(TorqueActuator(torque, axis, child, parent))
+            _, child, parent = self.parent.actuation(i)
+            self.system.add_actuators(TorqueActuator(torque, self.parent.load_axes(i)[1],
+                                                     child, parent))
 
 
 class _SteerLoad(LoadGroupBase):

@@ -224,18 +224,32 @@ class _PinBetween(RiderJointMixin):
         self.q = Matrix([dynamicsymbols(self._add_prefix("q"))])
         self.u = Matrix([dynamicsymbols(self._add_prefix("u"))])
         self.symbols["axis_tilt"] = Symbol(self._add_prefix("axis_tilt"))
+        self.symbols["axis_turn"] = Symbol(self._add_prefix("axis_turn"))
         self._system = System.from_newtonian(self.parent_body.body)
 
     def _define_kinematics(self) -> None:
         super()._define_kinematics()
         parent, child, tilt = self.parent_body, self.child_body, self.symbols["axis_tilt"]
         self._lean_axis = cos(tilt) * parent.x - sin(tilt) * parent.z
+        # axis_turn = 1 (thesis-2025): the reference code's load group acts about the
+        # parent's x axis turned by the joint's angle, its extra actuator about the parent's x
+        turn, q = self.symbols["axis_turn"], self.q[0]
+        turned = cos(q) * parent.x - sin(q) * parent.z
+        self._load_axes = ((1 - turn) * self._lean_axis + turn * (turned + parent.x) / 2,
+                           (1 - turn) * self._lean_axis + turn * turned)
         self._lean_joint = PinJoint(
             self._add_prefix("joint"), parent.body, child.body, self.q[0], self.u[0],
             parent.point(self.point_name), child.point(self.point_name), parent.frame,
             child.frame, joint_axis=self._lean_axis)
         self._lean_frames = (child.frame, parent.frame)
         self.system.add_joints(self._lean_joint)
+
+    def load_axes(self, index: int) -> tuple[Vector, Vector]:
+        """(torque axis, spring-damper axis): the lean axis, or the reference code's turned
+        axes with ``axis_turn = 1`` (docs/profiles.md)."""
+        if index != 0:
+            raise NotImplementedError(f"{type(self).__name__} has no actuated dof {index}")
+        return self._load_axes
 
 
 class _WeldBetween(RiderJointMixin):
