@@ -1,8 +1,9 @@
 """Driver: run the reference code (mechmotum/no-hands-riding @ 8dfbf73) on one of its cells:
 the 90 deg turn (``STRAIGHT_TURN``), free or without counter-steer, or the double lane switch
-(``DOUBLE_LANE_SWITCH``, 2 m over 30 m), for a Pin-seat rider or Single-Torso, following
-opt_run.py's sequence (set_model, set_simulator, set_constraints, set_initial_guess,
-set_problem, problem.solve) and its metrics (create_plots' energy / RMS).
+(``DOUBLE_LANE_SWITCH``, 2 m over 30 m), for a Pin or Combi seat rider (single, double or
+triple) or Single-Torso, following opt_run.py's sequence (set_model, set_simulator,
+set_constraints, set_initial_guess, set_problem, problem.solve) and its metrics
+(create_plots' energy / RMS).
 
 Usage (the records and how each row was run: benchmarks/reference_turn.md,
 benchmarks/reference_lane_switch.md)::
@@ -162,6 +163,9 @@ MODELS = {
     "single-torso": dict(model=Model.SINGLE_PENDULUM, seat_type=SeatType.FIXED,
                          torso_type=TorsoType.PIN, steer_with=SteerWith.TORSO_TORQUE),
 }
+MODELS.update({  # the CombiJoint: the reference's shifting side-lean seat
+    name.replace("pin", "combi"): {**spec, "seat_type": SeatType.SHIFTINGSIDELEAN}
+    for name, spec in MODELS.items() if name.endswith("-pin")})
 TASKS = {"turn": Task.STRAIGHT_TURN, "turn-no-countersteer": Task.STRAIGHT_TURN,
          "lane-switch": Task.DOUBLE_LANE_SWITCH}
 MAX_NODES = 5000  # 100 s at 50 per second: the reference's opty build takes minutes at 700
@@ -171,15 +175,22 @@ BICYCLE_NAMES = {  # the reference's bicycle coordinates and speeds -> nohands' 
     "q7": "steer", "q8": "front_wheel", "u1": "x_rate", "u2": "y_rate", "u3": "yaw_rate",
     "u4": "roll_rate", "u5": "pitch_rate", "u6": "rear_wheel_rate", "u7": "steer_rate",
     "u8": "front_wheel_rate"}
-JOINTS = ("seat", "torso", "neck")  # a rider coordinate's joint: the first of these in its name
+JOINTS = ("seat", "torso", "neck")  # nohands' rider joints, the first word of their coordinates
 TORQUES = {"T_sls": "seat", "T_tor": "torso", "T_neck": "neck"}  # opt_model.set_model's inputs
 
 
-def _joint(name: str) -> str:
-    for joint in JOINTS:
-        if joint in name:
-            return joint
-    _exit(f"cannot map the reference's variable {name!r} onto a nohands joint")
+def _our_coordinate(name: str, combi: bool) -> str:
+    """Our rider coordinate of the reference's coordinate or speed ``name`` (``..._q(t)`` or
+    ``..._u(t)``): its shifting seat's lean is ``shifting_side_lean_seat``, the slide
+    ``seat`` (the ``InterSeatJoint``), which is the lean of its pin seat."""
+    if name.startswith("shifting_side_lean_seat_"):
+        return "seat_lean"
+    if name.startswith("seat_"):
+        return "seat_shift" if combi else "seat_lean"
+    for prefix, ours in (("torsojoint_", "torso_lean"), ("neck_", "neck_lean")):
+        if name.startswith(prefix):
+            return ours
+    _exit(f"cannot map the reference's variable {name!r} onto a nohands coordinate")
 
 
 def _finite_positive(flag, value):
@@ -187,23 +198,28 @@ def _finite_positive(flag, value):
         _exit(f"{flag} must be a finite positive number, got {value!r}")
 
 
-def _mapped_guess(prob, data, ours, joints):
-    """Our trajectories as the reference's free vector, mapped by name. A joint's coordinate
-    and its torque may each have the opposite positive sense: every sign pattern is tried
-    and the one with the smallest constraint violation kept. Returns (violation, signs:
-    joint -> (coordinate sign, torque sign), vector, constraints)."""
+def _mapped_guess(prob, data, ours, combi):
+    """Our trajectories as the reference's free vector, mapped by name. A joint's coordinates
+    (the CombiJoint's lean and slide together) and its torque may each have the opposite
+    positive sense: every sign pattern is tried and the one with the smallest constraint
+    violation kept. Returns (violation, signs: joint -> (coordinate sign, torque sign),
+    vector, constraints)."""
     import itertools
 
     names = [str(n) for n in ours["state_names"]]
     nodes = data.metadata.num_nodes
     if ours["states"].shape[0] != nodes:
         _exit(f"--guess-from has {ours['states'].shape[0]} nodes, the reference {nodes}")
-    ours_rider = {}  # joint -> (angle column, rate column)
-    for j in joints:
-        lean = [n for n in names if n.startswith(j) and not n.endswith("_rate")]
-        if len(lean) != 1:
-            _exit(f"--guess-from has no single {j} coordinate (states: {', '.join(names)})")
-        ours_rider[j] = (names.index(lean[0]), names.index(lean[0] + "_rate"))
+    columns = {}  # the reference's state -> (our column, joint)
+    for xi in data.x:
+        if xi.name in BICYCLE_NAMES:
+            continue
+        coordinate = _our_coordinate(xi.name, combi)
+        name = coordinate if "_q" in xi.name else f"{coordinate}_rate"
+        if name not in names:
+            _exit(f"--guess-from has no {name} (states: {', '.join(names)})")
+        columns[xi.name] = (names.index(name), coordinate.split("_")[0])
+    joints = sorted({j for _, j in columns.values()}, key=JOINTS.index)
     our_inputs = [str(n) for n in ours["input_names"]]
     best = None
     for flat in itertools.product((1.0, -1.0), repeat=2 * len(joints)):
@@ -213,8 +229,7 @@ def _mapped_guess(prob, data, ours, joints):
             if xi.name in BICYCLE_NAMES:
                 states[i] = ours["states"][:, names.index(BICYCLE_NAMES[xi.name])]
             else:
-                j = _joint(xi.name)
-                column = ours_rider[j][0 if "_q" in xi.name else 1]
+                column, j = columns[xi.name]
                 states[i] = signs[j][0] * ours["states"][:, column]
         inputs = np.zeros((len(data.r), nodes))
         for i, ri in enumerate(data.r):
@@ -396,9 +411,8 @@ def main():
             _exit(f"IPOPT refused --ipopt {key}={value}: {error}")
 
     if ours is not None:
-        joints = sorted({_joint(xi.name) for xi in data.x if xi.name not in BICYCLE_NAMES},
-                        key=JOINTS.index)
-        _, signs, data.initial_guess, con = _mapped_guess(prob, data, ours, joints)
+        _, signs, data.initial_guess, con = _mapped_guess(prob, data, ours,
+                                                          "combi" in args.model)
         np.save(os.path.join(out, "guess_constraints.npy"), con)  # c of the mapped start
         timings["guess_from_joint_signs"] = {j: {"coordinate": c, "torque": t}
                                              for j, (c, t) in signs.items()}
