@@ -267,3 +267,26 @@ def test_thesis_welded_seat_places_the_upper_body_as_the_reference(data_path):
     for name, (x, z) in reference.items():
         com = getattr(par.rider, name).com_array
         assert com[[0, 2]] == pytest.approx((x, z), abs=2e-6), name
+
+
+def test_thesis_combi_seat_is_the_reference_interseat(data_path):
+    """Single-Combi under thesis-2025: the reference code's CombiJoint leans the pelvis about
+    a pivot 1 mm above a massless slider of inertia 1e-4 x yeadon's torso rotation matrix;
+    the legs, lumped into the rear frame, hang from the raised hips. Its rear frame's inertia
+    (the reference model's constants, mechmotum/no-hands-riding at 8dfbf73) plus the slider's
+    is ours to 1e-10 kg m^2; a Pin seat's pivot stays on the saddle."""
+    from nohands.model.values import named_values
+
+    spec = parse_model("single-combi")
+    values = named_values(load_parameters("Browser", "Jason", "thesis-2025", spec), spec)
+    rear = {"ixx": 4.5952204864959585, "iyy": 5.880242723962001, "izz": 3.457271292869864,
+            "izx": 1.379584011748599}  # kg m^2, Moore's rear frame
+    slider = {"ixx": 9.847265389049335e-05, "iyy": 1e-4, "izz": 9.847265389049335e-05,
+              "izx": -1.7410813759359594e-05}
+    for key, value in rear.items():
+        assert values[f"rear_frame_{key}"] == pytest.approx(value + slider[key], abs=1e-10)
+    assert values["seat_pivot_height"] == 0.001
+    pin = load_parameters("Browser", "Jason", "thesis-2025", parse_model("single-pin"))
+    assert pin.rider.seat_pivot_height == 0.0
+    default = load_parameters("Browser", "Jason", "default", spec)
+    assert default.rider.seat_pivot_height == 0.0

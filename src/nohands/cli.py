@@ -574,7 +574,8 @@ def _cmd_params(args) -> int:
             joint_damping=rider.damping, joint_stiffness=rider.stiffness,
             frame_pitch=rider.frame_pitch, torso_axis_tilt=rider.torso_axis_tilt,
             neck_axis_tilt=rider.neck_axis_tilt, shift_factor=rider.shift_factor,
-            torque_gain=rider.torque_gain, turning_load_axes=rider.turning_load_axes)
+            torque_gain=rider.torque_gain, turning_load_axes=rider.turning_load_axes,
+            seat_pivot_height=rider.seat_pivot_height)
     if args.json:
         from nohands.studies.results import SCHEMAS, to_json
 
@@ -616,7 +617,8 @@ def _print_params(par, record: dict, variables, legs: str = "lumped") -> None:
               ", ".join(f"{k} {v:g}" for k, v in rider.stiffness.items()))
         print(f"rider frame pitch (seat lean axis) {rider.frame_pitch:.4f} rad; torso/neck axis"
               f" tilt {rider.torso_axis_tilt:g}/{rider.neck_axis_tilt:g} rad; CombiJoint "
-              f"factor {rider.shift_factor:g} rad/m; joint torque gain {rider.torque_gain:g}"
+              f"factor {rider.shift_factor:g} rad/m, its pivot {rider.seat_pivot_height:g} m "
+              f"above the slider; joint torque gain {rider.torque_gain:g}"
               + ("; torso/neck loads about turning axes (the reference code's)"
                  if rider.turning_load_axes else ""))
     sign = "restores (torque -k q7)" if par.steer_spring_sign > 0 else "anti-restores (+k q7)"

@@ -72,6 +72,11 @@ LEGS = ("J1", "J2", "K1", "K2")
 SEAT_AXIS_PITCH = -0.2  # rad about the rear-frame y axis, from the rear-frame x axis
 WELD_SEAT_PITCH = 0.01  # rad, the same for the reference's welded seat (FixedSeat's pitch)
 JOINT_AXIS_TILT = 0.01  # rad, torso and neck lean axes relative to the body below
+# the reference's CombiJoint slides a massless "interseat" on the saddle: the pelvis leans
+# about a pivot this far above it, and it has an inertia of this factor times yeadon's torso
+# rotation matrix (SimInterSeat.get_param_values)
+REFERENCE_INTERSEAT_LENGTH = 0.001  # m
+REFERENCE_INTERSEAT_INERTIA = 1e-4  # kg m^2
 SHIFT_FACTOR = 6.98  # rad/m, CombiJoint: 40 deg of lean per 10 cm of slide (motion capture)
 JOINT_DAMPING = 10.0  # N m s/rad (thesis App. B)
 GRAVITY = 9.81
@@ -191,6 +196,7 @@ class RiderParameters:
     torso_axis_tilt: float = JOINT_AXIS_TILT
     neck_axis_tilt: float = JOINT_AXIS_TILT
     shift_factor: float = SHIFT_FACTOR
+    seat_pivot_height: float = 0.0  # m, the CombiJoint's lean pivot above its slider
     stiffness: dict[str, float] = field(
         default_factory=lambda: {"seat": 0.0, "torso": 0.0, "neck": 0.0, "hip": 0.0,
                                  "knee": 0.0})
@@ -833,7 +839,10 @@ def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float],
     head = body(0.5 * human.C.mass, head_com,
                 rotate_inertia(human.T.rot_mat, human.combine_inertia(("s6", "s7"))[2]))
     damping = 12.0 if spec.neck == "pin" else JOINT_DAMPING
-    extra_mass, extra_inertia = _reference_legs(human, frame, bicycle_bench)
+    pivot_height = REFERENCE_INTERSEAT_LENGTH if spec.seat == "combi" else 0.0
+    # the legs hang from the hips, which the CombiJoint's interseat raises with the pelvis
+    hip = seat - pivot_height * frame.rider_dcm(0.0)[2]
+    extra_mass, extra_inertia = _reference_legs(human, frame, bicycle_bench, hip)
     # the legs' lumped inertia is of point masses about the rear frame's mass centre: it
     # scales with their mass like a segment's
     legs = Segment.from_arrays(extra_mass, np.zeros(3), extra_inertia)
@@ -847,19 +856,33 @@ def _reference_rider(human, frame: _Frame, bicycle_bench: dict[str, float],
         head_top=tuple(head_com - (meas["Ls8L"] - meas["Ls6L"]) * down), **_widths(human),
         frame_pitch=pitch,
         damping={"seat": damping, "torso": damping, "neck": damping}, torque_gain=2.0,
-        turning_load_axes=True)
+        turning_load_axes=True, seat_pivot_height=pivot_height)
     rear = _benchmark_segment(bicycle_bench, "B")
-    rear = Segment.from_arrays(rear.mass + legs.mass, rear.com_array,
-                               rear.inertia_array + legs.inertia_array)
+    inertia = rear.inertia_array + legs.inertia_array
+    if spec.seat == "combi":  # the massless interseat turns with the rear frame
+        inertia = inertia + _reference_interseat(human, frame)
+    rear = Segment.from_arrays(rear.mass + legs.mass, rear.com_array, inertia)
     return rider, _with_rear_frame(bicycle_bench, rear), legs.mass
 
 
-def _reference_legs(human, frame: _Frame, bicycle_bench: dict[str, float]):
+def _reference_interseat(human, frame: _Frame) -> np.ndarray:
+    """The reference's interseat inertia in the benchmark frame: ``REFERENCE_INTERSEAT_INERTIA``
+    times yeadon's torso rotation matrix, turned into symbrim's axes of the saddle (the rear
+    frame's) and symmetrised from its upper triangle as symbrim's ``get_inertia_vals`` reads
+    a matrix."""
+    raw = YEADON_TO_BENCHMARK @ (REFERENCE_INTERSEAT_INERTIA * np.asarray(human.T.rot_mat)) \
+        @ YEADON_TO_BENCHMARK.T
+    moore = np.triu(raw) + np.triu(raw, 1).T
+    axes = frame.rider_dcm(0.0)  # rows: the rear frame's axes in benchmark axes
+    return axes.T @ moore @ axes
+
+
+def _reference_legs(human, frame: _Frame, bicycle_bench: dict[str, float], hip: np.ndarray):
     """Leg mass and inertia the reference adds to the rear frame (mass centre left in place).
 
-    Each leg is a thigh, shank and foot chain from the hip centre to the bottom bracket in the
-    sagittal plane; its inertia about the rear-frame mass centre is doubled, and the lateral
-    offset is taken as the full hip width.
+    Each leg is a thigh, shank and foot chain from the hip centre ``hip`` (benchmark frame) to
+    the bottom bracket in the sagittal plane; its inertia about the rear-frame mass centre is
+    doubled, and the lateral offset is taken as the full hip width.
     """
     from scipy.optimize import fsolve
     from yeadon.inertia import rotate_inertia
@@ -877,7 +900,6 @@ def _reference_legs(human, frame: _Frame, bicycle_bench: dict[str, float]):
     l_shank_com = float(np.linalg.norm(shank_c - human.J2.pos))
     l_foot_com = float(np.linalg.norm(foot_c - human.J2.solids[2].pos))
     rear = frame.rider_dcm(0.0)  # Moore rear frame at upright (pitch lambda)
-    hip = frame.point([0.0, 0.0, 0.0])
     target = frame.bottom_bracket()
 
     def chain(angles):

@@ -146,11 +146,14 @@ class CombiSeat(RiderJointMixin):
                 -0.1, 0.1, dependent=True))
     symbol_descriptions: ClassVar[dict[str, tuple[str, str]]] = {
         "alpha": _ALPHA,
-        "shift_factor": ("CombiJoint coupling: lean angle per unit of slide.", "rad/m")}
+        "shift_factor": ("CombiJoint coupling: lean angle per unit of slide.", "rad/m"),
+        "pivot_height": ("Height of the lean pivot above the slider on the saddle, along the "
+                         "saddle's z axis (the reference code's interseat, thesis-2025).", "m")}
 
     @classmethod
     def _joint_values(cls, rider) -> dict[str, float]:
-        return {"alpha": rider.frame_pitch, "shift_factor": rider.shift_factor}
+        return {"alpha": rider.frame_pitch, "shift_factor": rider.shift_factor,
+                "pivot_height": rider.seat_pivot_height}
 
 
 class WeldSeat(RiderJointMixin):

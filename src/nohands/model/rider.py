@@ -8,8 +8,8 @@ Joints:
 
 * seat (rear frame to lower torso): ``PinSeat`` (lean about the axis ``cos(alpha) x -
   sin(alpha) z`` of the rear frame), ``CombiSeat`` (a lateral slide of a massless slider
-  along the saddle's y axis plus the pin lean, coupled by ``shift_factor * q_shift - q_lean =
-  0``) or ``WeldSeat``;
+  along the saddle's y axis plus the pin lean about a pivot ``pivot_height`` above it,
+  coupled by ``shift_factor * q_shift - q_lean = 0``) or ``WeldSeat``;
 * torso joint (lower to upper torso) and neck (upper torso to head): ``Pin*`` about the body's
   x axis tilted by ``axis_tilt`` about y, or ``Weld*``; the torso joint also
   ``SphericalTorsoJoint`` (lean about the pin's axis, then flexion, then twist).
@@ -171,6 +171,7 @@ class CombiSeat(joints.CombiSeat, SeatBase):
         self.u = Matrix(dynamicsymbols(self._add_prefix("u, u_shift")))
         self.symbols["alpha"] = Symbol(self._add_prefix("alpha"))
         self.symbols["shift_factor"] = Symbol(self._add_prefix("shift_factor"))
+        self.symbols["pivot_height"] = Symbol(self._add_prefix("pivot_height"))
         self._slider = Attachment(ReferenceFrame(self._add_prefix("slider_frame")),
                                   Point(self._add_prefix("slider_point")))
         self._system = System(self.rear_frame.system.frame, self.rear_frame.system.fixed_point)
@@ -185,10 +186,10 @@ class CombiSeat(joints.CombiSeat, SeatBase):
             self._add_prefix("shift_joint"), saddle.to_valid_joint_arg(), slider_body,
             self.q[1], self.u[1], saddle.point, slider.point, saddle.frame, slider.frame,
             joint_axis=saddle.frame.y)
-        self._lean_joint = PinJoint(
+        self._lean_joint = PinJoint(  # the pivot pivot_height above the slider (-z is up)
             self._add_prefix("lean_joint"), slider_body, self.pelvis.body, self.q[0],
-            self.u[0], slider.point, self.pelvis.point("seat"), self._lean_axis,
-            self.pelvis.x)
+            self.u[0], -self.symbols["pivot_height"] * slider.frame.z,
+            self.pelvis.point("seat"), self._lean_axis, self.pelvis.x)
         self._lean_frames = (self.pelvis.frame, slider.frame)
         self.system.add_joints(shift, self._lean_joint)
 
