@@ -166,6 +166,24 @@ def test_a_crosswind_reached_by_ramping_its_wind(data_path):
     assert result.outcome.objective == pytest.approx(steps[-1]["objective"], rel=1e-8)
 
 
+def test_a_continuation_stopped_short_ends_the_rescue():
+    """Once a continuation stopped short of the task (evidence that it has no solution),
+    the rescue starts after it are not tried (the lifted one would solve nested models for
+    minutes) and the reason is reported."""
+    from nohands.ocp.starts import solve_starts
+
+    asked, lines = [], []
+    reporter = SimpleNamespace(stage=lines.append)
+    done = solve_starts(SimpleNamespace(hessian="exact"), [], {"tracking": 100.0},
+                        lambda strategy, seed: asked.append(strategy), lambda a: a, reporter,
+                        [("ramped", 0), ("lifted", 0)], fallback=False,
+                        rescue_ends=lambda: "the ramped continuation stopped short of the "
+                        "task" if asked else None)
+    assert done == [] and asked == ["ramped"]
+    assert lines[-1] == ("  no further rescue: the ramped continuation stopped short of the "
+                         "task")
+
+
 def test_the_ramped_guess_needs_wind(data_path):
     with pytest.raises(InputError, match="the ramped guess needs a task with wind"):
         solve("single-pin", "lane-switch", speed=kmh(14.0), nodes=30, guess="ramped",

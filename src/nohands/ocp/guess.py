@@ -35,10 +35,13 @@ PERTURBATION = 0.1  # rad (m for a length): the perturbed guess's largest mode a
 PERTURBATION_TORQUE = 5.0  # N m, at most a quarter of the bound's half-range
 MODES = 3  # raised-cosine modes over the duration: value and slope zero at both ends
 SOLVED_FIRST = ("coarse", "lifted", "tightened", "ramped")  # another problem's optimum
-# Tried in this order when no start converged (before the fallback); the simulated guess
-# first: it costs a simulation, the others a solve of another problem (the coarse grid's a
-# third of this one's).
-RESCUE = ("simulated", *SOLVED_FIRST)
+# Tried in this order when no start converged (before the fallback), cheapest first: the
+# simulated guess costs a simulation; the coarse one solves a grid a third of this one's; the
+# ramped one this model without its wind (which converges at once) and then with it in
+# steps; the lifted one solves a nested model with its own starts and rescues (recursively:
+# minutes, and builds of models not cached; the Double-Combi with pedalling legs' crosswind
+# spent over 15 min in Double-Pin's and Single-Pin's with legs before reaching its ramp).
+RESCUE = ("simulated", "coarse", "ramped", "lifted", "tightened")
 # The simulated guess' path follower: Bryson's rule (the largest wanted error of each kind,
 # in m, rad, rad/s or m/s, and N m), and how finely it samples the path.
 FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}

@@ -162,9 +162,10 @@ class _Run:
 
     def _rescue(self) -> list[tuple[str, int]]:
         """The starts tried when none of ``_starts`` converged and that were not starts
-        already: the simulated guess, the coarse guess if the grid has enough nodes, the
-        lifted guess if the model nests a simpler one, the tightened guess if the task bounds
-        a variable more tightly than the relaxed task, the ramped guess if it has wind."""
+        already, in ``RESCUE``'s order: the simulated guess, the coarse guess if the grid has
+        enough nodes, the ramped guess if the task has wind, the lifted guess if the model
+        nests a simpler one, the tightened guess if the task bounds a variable more tightly
+        than the relaxed task."""
         tried = {strategy for strategy, _ in self._starts()}
         rider = self.spec.model.rider
         available = {"simulated": True,
@@ -187,7 +188,7 @@ class _Run:
     def _solve_starts(self) -> list[Attempt]:
         return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
                             self._guess, self._finish, self.reporter, self._rescue(),
-                            self._fallback, self._warm)
+                            self._fallback, self._warm, self._stopped_short)
 
     def _warm(self, strategy: str) -> Attempt | None:
         """A continuation start warm-starts from its step at the task itself, if one
@@ -195,14 +196,19 @@ class _Run:
         found = self._continued.get(strategy)
         return None if found is None else found.final
 
-    def _fallback(self) -> bool:
-        """Whether the limited-memory fallback runs: not after a continuation that solved
-        the easy task but stopped short of the task, which points to a task without a
-        solution (docs/tasks.md, "Infeasible tasks")."""
+    def _stopped_short(self) -> str | None:
+        """Why no other rescue start and no fallback runs, if a continuation solved the easy
+        task but stopped short of the task, which points to a task without a solution
+        (docs/tasks.md, "Infeasible tasks")."""
         short = [name for name, found in self._continued.items() if found.stopped_short]
-        if self.fallback and short:
-            self.reporter.stage(f"  no limited-memory fallback: the {' and '.join(short)} "
-                                "continuation stopped short of the task")
+        return f"the {' and '.join(short)} continuation stopped short of the task" \
+            if short else None
+
+    def _fallback(self) -> bool:
+        """Whether the limited-memory fallback runs: not after a continuation that stopped
+        short of the task (``_stopped_short``)."""
+        if self.fallback and (reason := self._stopped_short()):
+            self.reporter.stage(f"  no limited-memory fallback: {reason}")
             return False
         return self.fallback
 

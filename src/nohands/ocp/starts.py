@@ -5,10 +5,11 @@ fallback is kept for when no guess converged with the exact Hessian: then guess 
 one whose exact attempt ended nearest to feasible first, until one converges (a failed exact
 solve usually means a poor guess, and the fallback costs far more than the other guesses;
 Triple-Combi, 8 km/h, thesis-2025: the path guess's re-solve failed after 510 s, the simulated
-one's converged in 121 s). Before that fallback, the rescue starts (the ``simulated``
-guess, then the ``lifted`` guess, a nested simpler model's optimum, when the model has one)
-are tried with the problem's Hessian: they cost a simulation or one solve of a smaller
-model, the fallback minutes. See docs/tasks.md ("Backends").
+one's converged in 121 s). Before that fallback, the rescue starts (``guess.RESCUE``: the
+``simulated`` guess, then the optimum of a coarser grid, of the task without its wind, of a
+nested simpler model or of the relaxed task, where they apply) are tried with the problem's
+Hessian: they cost a simulation or a few solves, the fallback minutes. See docs/tasks.md
+("Backends").
 """
 from __future__ import annotations
 
@@ -37,14 +38,15 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
                  finish: Callable[[Attempt], Attempt],
                  reporter, rescue: list[tuple[str, int]] = (),
                  fallback: bool | Callable[[], bool] = True,
-                 warm: Callable[[str], Attempt | None] = lambda strategy: None
+                 warm: Callable[[str], Attempt | None] = lambda strategy: None,
+                 rescue_ends: Callable[[], str | None] = lambda: None
                  ) -> list[Attempt]:
     """One attempt per (strategy, seed) in ``starts``; ``guess`` makes the free vector of a
     start (None: a rescue start that is not available), ``warm(strategy)`` an attempt of the
     same NLP to warm-start it from (None: a cold start), and ``finish`` adds metrics to an
-    attempt. If none converged, the ``rescue`` starts one by one until one converges, then
-    (exact Hessian, if ``fallback``, or if ``fallback()`` once the rescue has run) the
-    limited-memory fallback."""
+    attempt. If none converged, the ``rescue`` starts one by one until one converges or
+    ``rescue_ends()`` gives a reason to stop, then (exact Hessian, if ``fallback``, or if
+    ``fallback()`` once the rescue has run) the limited-memory fallback."""
     done, guesses = [], []
 
     def attempt_from(strategy: str, seed: int) -> Attempt | None:
@@ -67,6 +69,9 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
             return done
     for strategy, seed in rescue:
         if any(a.converged for a in done):
+            break
+        if reason := rescue_ends():
+            reporter.stage(f"  no further rescue: {reason}")
             break
         reporter.stage(f"  no start converged: trying the {strategy} guess before the "
                        "limited-memory fallback" if fallback and problem.hessian == "exact" else
