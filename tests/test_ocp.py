@@ -40,7 +40,10 @@ QUIET = Reporter(quiet=True)
 @pytest.mark.parametrize("task, speed, nodes, profile", [
     ("lane-switch", 14.0, 60, "default"), ("turn", None, 50, "default"),
     ("crosswind", 18.0, 40, "default"),
-    pytest.param("turn-no-countersteer", None, 250, "thesis-2025", marks=pytest.mark.slow)])
+    pytest.param("turn-no-countersteer", None, 250, "thesis-2025", marks=[
+        pytest.mark.slow, pytest.mark.xfail(strict=True, reason=(
+            "the reference's turn residual is least on its kink: no thesis-2025 turn but "
+            "Single-Pin's free one converges (docs/profiles.md, item 8)"))])])
 def test_task_converges(data_path, task, speed, nodes, profile):
     result = solve("single-pin", task, speed=None if speed is None else kmh(speed),
                    nodes=nodes, profile=profile, reporter=QUIET)
@@ -441,3 +444,28 @@ def test_task_needs_speed_or_duration():
         make_task("lane-switch")
     assert make_task("turn").duration == 5.0
     assert make_task("lane-switch", speed=kmh(14.0)).nodes == round(50 * 30.8 / kmh(14.0))
+
+
+def test_task_bounds_hold_from_the_start_node(data_path):
+    """thesis-2025 starts at node 1: the no-counter-steer turn's x >= 0 would leave node 0
+    (one interval behind the start) no room, so node 0 has the wider untasked bound there."""
+    spec = ModelSpec(rider=parse_model("single-pin"))
+    model = build_model(spec)
+    task = make_task("turn-no-countersteer", nodes=30)
+    bounds = {}
+    for profile in ("default", "thesis-2025"):
+        parameters = load_parameters("Browser", "Jason", profile)
+        problem = CollocationProblem(model, model.values(parameters), task,
+                                     SolverSpec(max_iter=1), CONVENTIONS[profile],
+                                     parameters.benchmark)
+        lower, upper = problem.bound_arrays()
+        x = slice(problem.state_names.index("x") * 30, (problem.state_names.index("x") + 1) * 30)
+        bounds[profile] = problem.bounds_before_start(), lower[x], upper[x]
+    assert bounds["default"][0] == {} and np.all(bounds["default"][1] == 0.0)
+    wider, lower, upper = bounds["thesis-2025"]
+    assert wider["x"] == (-0.2, 12.5) and lower[0] == -0.2 and np.all(lower[1:] == 0.0)
+    assert np.all(upper == 12.5) and wider["steer"][0] < 0 and "y" not in wider
+    with pytest.raises(InputError, match=r"opty backend bounds .*x.* free node before"):
+        CollocationProblem(model, model.values(parameters), task,
+                           SolverSpec(backend="opty", max_iter=1), CONVENTIONS["thesis-2025"],
+                           parameters.benchmark)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sm
@@ -123,6 +123,10 @@ class CollocationProblem:
         self.progress, self.stop_requested, self.iterations = progress, False, 0
         self.codegen: dict[str, float | bool] = {}
         if solver.backend == "opty":
+            if wider := self.bounds_before_start():
+                raise InputError(f"the opty backend bounds {', '.join(wider)} alike on every "
+                                 "node, also on the free node before the start, where the "
+                                 f"task {task.name!r} needs them wider: use the exact backend")
             self.nlp = self._opty_problem()
             self.cost = self._objective()
         else:
@@ -352,15 +356,36 @@ class CollocationProblem:
                              len(self.split_names))
 
     def bound_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bound of every free variable (``+-1e20``: none)."""
+        """Lower and upper bound of every free variable (``+-1e20``: none); the nodes before
+        the start have ``bounds_before_start``."""
         lower, upper = np.full(self.nlp_size, -1e20), np.full(self.nlp_size, 1e20)
         names = [*self.state_names, *(self.input_names[i] for i in self._input_order),
                  *self.split_names]
+        before = self.bounds_before_start()
         for name, (low, high) in {**self.bounds, **dict.fromkeys(self.split_names,
                                                                   (0.0, 1e20))}.items():
-            block = slice(names.index(name) * self.nodes, (names.index(name) + 1) * self.nodes)
-            lower[block], upper[block] = low, high
+            start = names.index(name) * self.nodes
+            lower[start:start + self.nodes], upper[start:start + self.nodes] = low, high
+            free_start = slice(start, start + self.conventions.initial_node)
+            lower[free_start], upper[free_start] = before.get(name, (low, high))
         return lower, upper
+
+    def bounds_before_start(self) -> dict[str, tuple[float, float]]:
+        """The bounds of the free nodes before the start (``thesis-2025``'s node 0, one
+        interval behind it), where they differ from ``bounds``: a task's own bounds hold on
+        its motion, from the start on, so there a task-bounded variable has the wider of its
+        task bound and its bound without the task's (the no-counter-steer turn's x >= 0 would
+        leave node 0 no room behind x = 0 at node 1; docs/profiles.md, item 7)."""
+        if self.conventions.initial_node == 0 or not self.task.bounds:
+            return {}
+        untasked = self.bounds_of(replace(self.task, bounds=()))
+        wider = {}
+        for name, _, _ in self.task.bounds:
+            (low, high), (own_low, own_high) = self.bounds[name], untasked.get(
+                name, (-1e20, 1e20))
+            if own_low < low or own_high > high:
+                wider[name] = (min(low, own_low), max(high, own_high))
+        return wider
 
     def _check_feasible(self) -> None:
         for when, fixed in (("initial", self.initial_state()), ("final", self.final_state())):
