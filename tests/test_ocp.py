@@ -431,6 +431,8 @@ def test_solve_json_and_run_folder(data_path, tmp_path, capsys):
     (("--speed", "14", "--rider", "none"), "needs a rider"),
     (("--speed", "14", "--model", "rigid"), "has no input"),
     (("--speed", "14", "--guess", "previous"), "needs a stored solution"),
+    (("--task", "turn-no-countersteer", "--profile", "thesis-2025", "--backend", "opty"),
+     "use the exact backend"),
 ])
 def test_bad_solve_input(data_path, capsys, tmp_path, argv, message):
     code = main(["solve", "--model", "single-pin", *argv, "--out", str(tmp_path / "r"),
