@@ -34,6 +34,7 @@ TASKS = ("turn", "turn-no-countersteer")
 HERE = Path(__file__).resolve().parent
 PASSES = 10
 ON_LINE = 1e-5  # a node within this of k [m] is on its bound there
+ROOT_FLOOR = 1e-9  # m: the arc's residual is taken no nearer to k than this
 
 
 def segmented_path(section: float, radius: float, beyond: np.ndarray):
@@ -43,7 +44,9 @@ def segmented_path(section: float, radius: float, beyond: np.ndarray):
     class Segmented(ReferenceTurn):
         def _arc(self, x):
             x = np.minimum(np.asarray(x, dtype=float), self.s + self.r)
-            root = np.sqrt(np.maximum(self.r**2 - (x - self.s)**2, 1e-300))
+            # at most ROOT_FLOOR short of k: slope and curvature stay finite where IPOPT's
+            # bound relaxation puts an arc node past k
+            root = np.sqrt(np.maximum(self.r**2 - (x - self.s)**2, 2 * self.r * ROOT_FLOOR))
             return x, (x >= self.s) & ~beyond, root
 
         def y(self, x):
@@ -93,8 +96,7 @@ def solve_cell(model: str, task: str, max_iter: int, margin: float) -> dict:
         pose(beyond)
         guess = free.copy()
         guess[x_of] = np.where(beyond, np.maximum(guess[x_of], k), np.minimum(guess[x_of], k))
-        with np.errstate(divide="ignore"):  # the arc's curvature at x = k is infinite
-            found = attempt.run_ipopt(problem, guess, weights, hessian="exact")
+        found = attempt.run_ipopt(problem, guess, weights, hessian="exact")
         iterations += found.iterations
         free, x, y = found.free, found.free[x_of], found.free[y_of]
         segmented = problem.objective(free, weights)
