@@ -22,6 +22,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 from datetime import date
 from pathlib import Path
@@ -131,18 +132,43 @@ def table(rows: list[dict]) -> str:
         f"{r['on_line']} | {r['wall_s']:.1f} |\n" for r in rows)
 
 
+def _exit(message: str) -> None:
+    """One line on stderr and exit 2 (argparse's usage lines left out)."""
+    print(f"turn_kink: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def _rows(results: Path) -> dict:
+    """The cells already run, by (model, task)."""
+    if not results.exists():
+        return {}
+    try:
+        rows = [json.loads(line) for line in results.read_text().splitlines()]
+        return {(row["model"], row["task"]): row for row in rows}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as error:
+        _exit(f"cannot read {results}: {error}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = _exit
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
     parser.add_argument("--max-iter", type=int, default=600)
-    parser.add_argument("--margin", type=float, default=0.3)
+    parser.add_argument("--margin", type=float, default=0.3,
+                        help="first assignment: beyond where y >= r - margin [m]")
     parser.add_argument("--results", type=Path, default=HERE / "turn_kink.jsonl")
     args = parser.parse_args()
-    done = {}
-    if args.results.is_file():
-        for line in args.results.read_text().splitlines():
-            row = json.loads(line)
-            done[(row["model"], row["task"])] = row
+    if not args.max_iter >= 1:
+        _exit(f"--max-iter must be at least 1, got {args.max_iter}")
+    if not 0.0 <= args.margin <= 6.0:
+        _exit(f"--margin must be in [0, 6] m (the turn's radius), got {args.margin}")
+    done = _rows(args.results)
+    try:
+        probe = args.results.parent / ".turn_kink.probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        _exit(f"cannot write in {args.results.parent}: {error}")
     for cell in ((m, t) for m in MODELS for t in TASKS):
         if cell in done or args.only not in " ".join(cell):
             continue

@@ -62,6 +62,13 @@ def _missing_run(tmp_path: Path) -> Path:
     ("kkt_options.py", ("--bogus",), "unrecognized arguments: --bogus"),
     ("kkt_options.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
     ("kkt_options.py", ("--results", "{corrupt}/catalogue.sqlite"), "cannot read"),
+    ("turn_kink.py", ("--bogus",), "unrecognized arguments: --bogus"),
+    ("turn_kink.py", ("--max-iter", "0"), "--max-iter must be at least 1"),
+    ("turn_kink.py", ("--max-iter", "nan"), "invalid int value: 'nan'"),
+    ("turn_kink.py", ("--margin", "nan"), "--margin must be in [0, 6] m"),
+    ("turn_kink.py", ("--margin", "-1"), "--margin must be in [0, 6] m"),
+    ("turn_kink.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
+    ("turn_kink.py", ("--results", "{corrupt}/catalogue.sqlite"), "cannot read"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
