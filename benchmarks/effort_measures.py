@@ -30,7 +30,10 @@ import sys
 import tempfile
 import time
 from datetime import date
+from functools import partial
 from pathlib import Path
+
+from script_io import fail, read_rows, require_writable
 
 MODELS = ("single-pin", "single-combi", "double-pin", "double-combi", "triple-pin",
           "triple-combi", "single-torso")
@@ -170,21 +173,16 @@ def ranking(rows: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _exit(message: str) -> None:
-    """One line on stderr and exit 2 (argparse's usage lines left out)."""
-    print(f"effort_measures: error: {message}", file=sys.stderr)
-    sys.exit(2)
+_exit = partial(fail, "effort_measures")
 
 
 def _rows(results: Path) -> dict:
     """The cells already measured, by (measure, model)."""
-    if not results.exists():
-        return {}
     try:
-        rows = [json.loads(line) for line in results.read_text().splitlines()]
-        return {(row["measure"], row["model"]): row for row in rows}
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as error:
-        _exit(f"cannot read {results}: {error}")
+        return {(row["measure"], row["model"]): row
+                for row in read_rows("effort_measures", results)}
+    except KeyError as error:
+        _exit(f"cannot read {results}: a row has no {error}")
 
 
 def _save(results: Path, rows: dict) -> None:
@@ -211,14 +209,7 @@ def main() -> None:
     rows = _rows(args.results)
     for folder, create in ((args.results.parent, False), (args.keep, True)):
         if folder is not None:
-            try:
-                if create:
-                    folder.mkdir(parents=True, exist_ok=True)
-                probe = folder / ".effort_measures.probe"
-                probe.write_text("")
-                probe.unlink()
-            except OSError as error:
-                _exit(f"cannot write in {folder}: {error}")
+            require_writable("effort_measures", folder, create)
     todo = [c for c in cells() if (args.redo or c not in rows) and args.only in " ".join(c)]
     for cell in todo:
         row = run_cell(cell, args.max_iter, args.keep)

@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
-import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 from plain_matrix import MODELS, NOHANDS
+from script_io import fail, read_rows, require_writable
 
 HERE = Path(__file__).resolve().parent
 COMMIT = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
@@ -112,21 +112,13 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _fail(message: str):
-    print(f"kkt_options.py: error: {message}", file=sys.stderr)
-    sys.exit(2)
+_fail = partial(fail, "kkt_options.py")
 
 
 def _rows(results: Path) -> list[dict]:
     """The rows recorded in ``results`` (none if it does not exist)."""
-    if not os.access(results.parent, os.W_OK):
-        _fail(f"cannot write {results}: no writable folder {results.parent}")
-    if not results.is_file():
-        return []
-    try:
-        return [json.loads(line) for line in results.read_text().splitlines()]
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        _fail(f"cannot read {results}: {error}")
+    require_writable("kkt_options.py", results.parent)
+    return read_rows("kkt_options.py", results)
 
 
 def main() -> None:

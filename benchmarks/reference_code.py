@@ -37,15 +37,15 @@ import time
 import types
 from contextlib import redirect_stdout
 from dataclasses import replace
+from functools import partial
+
+from script_io import fail
 
 WORK = os.getcwd()  # outputs and the model cache
 REF = os.path.abspath(os.environ.get("NOHANDS_REFERENCE", "ref"))
 
 
-def _exit(message: str) -> None:
-    """One line on stderr and exit 2 (argparse's usage lines left out)."""
-    print(f"reference_code.py: error: {message}", file=sys.stderr)
-    sys.exit(2)
+_exit = partial(fail, "reference_code.py")
 
 
 if not os.path.isfile(os.path.join(REF, "src", "Optimization", "opt_main.py")):

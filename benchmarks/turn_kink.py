@@ -22,12 +22,13 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from datetime import date
+from functools import partial
 from pathlib import Path
 
 import numpy as np
+from script_io import fail, read_rows, require_writable
 
 MODELS = ("single-pin", "single-combi", "single-torso", "double-pin", "double-combi",
           "triple-pin", "triple-combi")
@@ -132,26 +133,17 @@ def table(rows: list[dict]) -> str:
         f"{r['on_line']} | {r['wall_s']:.1f} |\n" for r in rows)
 
 
-def _exit(message: str) -> None:
-    """One line on stderr and exit 2 (argparse's usage lines left out)."""
-    print(f"turn_kink: error: {message}", file=sys.stderr)
-    sys.exit(2)
-
-
 def _rows(results: Path) -> dict:
     """The cells already run, by (model, task)."""
-    if not results.exists():
-        return {}
     try:
-        rows = [json.loads(line) for line in results.read_text().splitlines()]
-        return {(row["model"], row["task"]): row for row in rows}
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as error:
-        _exit(f"cannot read {results}: {error}")
+        return {(row["model"], row["task"]): row for row in read_rows("turn_kink", results)}
+    except KeyError as error:
+        fail("turn_kink", f"cannot read {results}: a row has no {error}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.error = _exit
+    parser.error = partial(fail, "turn_kink")
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
     parser.add_argument("--max-iter", type=int, default=600)
     parser.add_argument("--margin", type=float, default=0.3,
@@ -159,16 +151,11 @@ def main() -> None:
     parser.add_argument("--results", type=Path, default=HERE / "turn_kink.jsonl")
     args = parser.parse_args()
     if not args.max_iter >= 1:
-        _exit(f"--max-iter must be at least 1, got {args.max_iter}")
+        fail("turn_kink", f"--max-iter must be at least 1, got {args.max_iter}")
     if not 0.0 <= args.margin <= 6.0:
-        _exit(f"--margin must be in [0, 6] m (the turn's radius), got {args.margin}")
+        fail("turn_kink", f"--margin must be in [0, 6] m (the turn's radius), got {args.margin}")
     done = _rows(args.results)
-    try:
-        probe = args.results.parent / ".turn_kink.probe"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        _exit(f"cannot write in {args.results.parent}: {error}")
+    require_writable("turn_kink", args.results.parent)
     for cell in ((m, t) for m in MODELS for t in TASKS):
         if cell in done or args.only not in " ".join(cell):
             continue

@@ -24,6 +24,11 @@ def _corrupt(tmp_path: Path) -> Path:
     return folder
 
 
+def _lines(tmp_path: Path, name: str, text: str) -> Path:
+    (tmp_path / name).write_text(text)
+    return tmp_path / name
+
+
 def _missing_run(tmp_path: Path) -> Path:
     store = Store(tmp_path / "store")
     store.add("s", {"a": {"task": "lane-switch", "model": "single-pin", "speed": 3.0}})
@@ -69,10 +74,16 @@ def _missing_run(tmp_path: Path) -> Path:
     ("turn_kink.py", ("--margin", "-1"), "--margin must be in [0, 6] m"),
     ("turn_kink.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
     ("turn_kink.py", ("--results", "{corrupt}/catalogue.sqlite"), "cannot read"),
+    ("turn_kink.py", ("--results", "{not_objects}"), "a line is not a JSON object"),
+    ("turn_kink.py", ("--results", "{no_keys}"), "a row has no 'model'"),
+    ("effort_measures.py", ("--results", "{no_keys}"), "a row has no 'measure'"),
+    ("kkt_options.py", ("--results", "{not_objects}"), "a line is not a JSON object"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
-              "missing_run": _missing_run(tmp_path), "empty": Store(tmp_path / "empty").root}
+              "missing_run": _missing_run(tmp_path), "empty": Store(tmp_path / "empty").root,
+              "not_objects": _lines(tmp_path, "list.jsonl", "[1, 2]\n"),
+              "no_keys": _lines(tmp_path, "nokey.jsonl", '{"a": 1}\n')}
     done = _run(script, *(a.format(**places) for a in args))
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and message in lines[0], done.stderr

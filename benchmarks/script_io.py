@@ -1,0 +1,41 @@
+"""What the resumable benchmark scripts share: bad input as one line on stderr and exit 2,
+reading the JSON-lines rows a run has recorded, and checking a folder is writable before
+any long run."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+
+def fail(script: str, message: str) -> NoReturn:
+    """One line on stderr and exit 2 (argparse's usage lines left out: pass as
+    ``parser.error``, e.g. ``functools.partial(fail, "turn_kink")``)."""
+    print(f"{script}: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read_rows(script: str, results: Path) -> list[dict]:
+    """The rows recorded in ``results`` (none if it does not exist)."""
+    if not results.exists():
+        return []
+    try:
+        rows = [json.loads(line) for line in results.read_text().splitlines()]
+        if not all(isinstance(row, dict) for row in rows):
+            raise TypeError("a line is not a JSON object")
+        return rows
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError) as error:
+        fail(script, f"cannot read {results}: {error}")
+
+
+def require_writable(script: str, folder: Path, create: bool = False) -> None:
+    """Exit with one line unless a file can be written in ``folder`` (made if ``create``)."""
+    try:
+        if create:
+            folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".{script}.probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        fail(script, f"cannot write in {folder}: {error}")
