@@ -87,8 +87,7 @@ def solve_cell(model: str, task: str, max_iter: int, margin: float) -> dict:
         problem.bound_arrays = lambda: (lower, upper)
         problem.cost.path, problem.cost._point = segmented_path(s, r, beyond), None
         problem.nlp = ExactNLP(problem, functions)
-        for key, value in (("tol", problem.solver.tol), ("linear_solver", "mumps"),
-                           ("print_level", 0), ("sb", "yes")):
+        for key, value in problem.ipopt_options:
             problem.nlp.add_option(key, value)
 
     free = initial_guess(problem, "path", 0)

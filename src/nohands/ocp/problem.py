@@ -139,13 +139,15 @@ class CollocationProblem:
             self.cost = self._objective()
             self.nlp = ExactNLP(self, functions)
             self.codegen["threads"] = self.nlp.threads
-        options = [("max_iter", solver.max_iter), ("tol", solver.tol),
-                   ("linear_solver", "mumps"), ("print_level", 0), ("sb", "yes"),
-                   *(SPLIT_OPTIONS if self.splits else BACKEND_OPTIONS[solver.backend]),
-                   *solver.options]
-        for key, value in options:
+        # IPOPT's options for this problem (run_ipopt sets the per-run ones over them)
+        self.ipopt_options = (
+            ("max_iter", solver.max_iter), ("tol", solver.tol), ("linear_solver", "mumps"),
+            ("print_level", 0), ("sb", "yes"),
+            *(SPLIT_OPTIONS if self.splits else BACKEND_OPTIONS[solver.backend]),
+            *solver.options)
+        for key, value in self.ipopt_options:
             self.nlp.add_option(key, value)
-        self.hessian = str(dict(options)["hessian_approximation"])
+        self.hessian = str(dict(self.ipopt_options)["hessian_approximation"])
 
     def _opty_problem(self):
         """opty's Problem (code generated and compiled by opty, timed in ``codegen``)."""
