@@ -1,24 +1,37 @@
-"""The reference's turn residual without its kink: a per-node segment choice (issue 12).
+"""The reference's turn residual without its kink (issue 12).
 
 Under ``thesis-2025`` the turn's tracking residual is the reference's ``y - y_path(x)``
 (``ReferenceTurn``, docs/profiles.md item 8), whose slope is unbounded as x reaches
-``k = s + r`` from below and zero beyond. This script poses the same objective without the
-kink: each node is assigned to a side of ``k`` and bounded to it (before: ``x <= k`` with
-the arc's residual; beyond: ``x >= k`` with ``y - r``), which is exact on each side, and the
-assignment is updated between exact-Hessian solves where a node is on its side's bound and
-the other side is cheaper (an active set over the kink), until no node moves. The first
-assignment is the path guess' (beyond: ``x >= k`` or ``y >= r - margin``). Each row gives
-the last solve's status, the passes and iterations, the objective with the segmented
-residual and with the reference's own residual at the same point, energy and RMS, and how
-many nodes ride the line ``x = k``.
+``k = s + r`` from below and zero beyond. Four ways to pose the same objective without the
+kink (``--method``):
 
-Run: ``.venv/bin/python benchmarks/turn_kink.py [--only TEXT] [--max-iter 600]
-[--margin 0.3]`` (appends to benchmarks/turn_kink.jsonl, skipping rows already there, and
-writes benchmarks/turn_kink.md).
+- ``sides``: each node is assigned to a side of ``k`` and bounded to it (before: ``x <= k``
+  with the arc's residual; beyond: ``x >= k`` with ``y - r``), which is exact on each side,
+  and the assignment is updated between exact-Hessian solves where a node is on its side's
+  bound and the other side is cheaper (an active set over the kink), until no node moves.
+  The first assignment is the path guess' (beyond: ``x >= k`` or ``y >= r - margin``).
+- ``fine-first``: ``sides`` on twice the nodes, then on the task's own nodes from that
+  optimum and its assignment, resampled.
+- ``lifted``: at the nodes of a set (first: as ``sides``' beyond), a variable sigma >= 0
+  with ``x + sigma^2 >= k`` and the residual ``y - r + g(sigma)``, ``g`` the arc's depth
+  below ``y = r`` at ``x = k - sigma^2``, smooth in sigma (``LiftedNLP``); exact where the
+  residual is positive; the set is updated between solves.
+- ``tightened`` (no-counter-steer turns only): nohands' ``tightened`` continuation from the
+  free turn (the steer and yaw bounds moved in steps, ``nohands.ocp.continuation``), each
+  step solved with the ``sides`` loop; the row keeps the steps and how far they got.
+
+Each row gives the last solve's status, the passes and iterations, the objective with the
+kink-free residual and with the reference's own residual at the same point, energy and RMS,
+and how many nodes ride the line ``x = k``.
+
+Run: ``.venv/bin/python benchmarks/turn_kink.py [--method sides|fine-first|lifted|tightened]
+[--only TEXT] [--nodes 250] [--max-iter 600] [--margin 0.3]`` (appends to
+benchmarks/turn_kink.jsonl, skipping rows already there, and writes benchmarks/turn_kink.md).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -30,6 +43,9 @@ from pathlib import Path
 import numpy as np
 from script_io import fail, read_rows, require_writable
 
+from nohands.ocp.exact import INFINITY
+from nohands.ocp.ipopt_c import IpoptNLP
+
 MODELS = ("single-pin", "single-combi", "single-torso", "double-pin", "double-combi",
           "triple-pin", "triple-combi")
 TASKS = ("turn", "turn-no-countersteer")
@@ -37,6 +53,8 @@ HERE = Path(__file__).resolve().parent
 PASSES = 10
 ON_LINE = 1e-5  # a node within this of k [m] is on its bound there
 ROOT_FLOOR = 1e-9  # m: the arc's residual is taken no nearer to k than this
+NEAR = 1.0  # m: a node this near k with a positive residual joins the lifted set
+TASK_NODES = 250  # the turn's own (5 s, 50 a second)
 
 
 def segmented_path(section: float, radius: float, beyond: np.ndarray):
@@ -58,26 +76,170 @@ def segmented_path(section: float, radius: float, beyond: np.ndarray):
     return Segmented(section, radius)
 
 
-def solve_cell(model: str, task: str, max_iter: int, margin: float) -> dict:
-    import nohands.ocp.attempt as attempt
-    from nohands.ocp.exact import ExactNLP, interval_functions
-    from nohands.ocp.guess import initial_guess
+def lifted_path(section: float, radius: float, lifted: np.ndarray):
+    """The reference's residual with ``y - r`` at the ``lifted`` nodes (``LiftedNLP`` adds
+    the arc's part there)."""
     from nohands.ocp.paths import ReferenceTurn
-    from nohands.ocp.problem import CollocationProblem
+
+    class Lifted(ReferenceTurn):
+        def _arc(self, x):
+            x, on, root = super()._arc(x)
+            return x, on & ~lifted, root
+
+        def y(self, x):
+            return np.where(lifted, self.r, super().y(x))
+
+    return Lifted(section, radius)
+
+
+def arc_lift(sigma: np.ndarray, radius: float):
+    """g(sigma) = r - y_arc(k - sigma^2) and its first two derivatives: the arc's depth below
+    y = r at a distance sigma^2 short of k, smooth at sigma = 0 (where the arc's own slope in x
+    is unbounded); r (the path's y = 0 before the arc) from sigma^2 = r on, C1 there."""
+    s2 = np.minimum(sigma**2, radius)
+    q = 2 * radius - s2
+    on = sigma**2 < radius
+    g = np.where(on, sigma * np.sqrt(q), radius)
+    first = np.where(on, (2 * radius - 2 * s2) / np.sqrt(q), 0.0)
+    second = np.where(on, sigma * (2 * s2 - 6 * radius) / q**1.5, 0.0)
+    return g, first, second
+
+
+class LiftedNLP(IpoptNLP):
+    """``base`` (an ExactNLP whose path has ``y - r`` at the lifted nodes) with a variable
+    sigma >= 0 per lifted node, the constraint ``x + sigma^2 >= k`` and ``g(sigma)`` added to
+    the node's residual: ``e = y - r + g(sigma)``, which at the least sigma is the reference's
+    residual on either side of k (exact where e >= 0, where the cost grows with sigma)."""
+
+    def __init__(self, base, lifted: np.ndarray, x_cols, y_cols, k: float, radius: float,
+                 tracking: float) -> None:
+        self.base, self.k, self.r, self.a = base, k, radius, tracking
+        self.n0, self.m0 = base._n, base._m
+        self.x, self.y = x_cols[lifted], y_cols[lifted]
+        count = len(self.x)
+        self.s = self.n0 + np.arange(count)
+        rows, cols = base.jacobianstructure()
+        row = self.m0 + np.arange(count)
+        self._jac = (np.concatenate([rows, row, row]),
+                     np.concatenate([cols, self.x, self.s]))
+        rows, cols = base.hessianstructure()
+        self._hess = (np.concatenate([rows, self.s, self.s]),
+                      np.concatenate([cols, self.y, self.s]))
+        super().__init__(
+            n=self.n0 + count, m=self.m0 + count,
+            lb=np.concatenate([base.lower_bound, np.zeros(count)]),
+            ub=np.concatenate([base.upper_bound, np.full(count, INFINITY)]),
+            cl=np.concatenate([base._bounds[2], np.zeros(count)]),
+            cu=np.concatenate([base._bounds[3], np.full(count, INFINITY)]))
+
+    def jacobianstructure(self):
+        return self._jac
+
+    def hessianstructure(self):
+        return self._hess
+
+    def _parts(self, z):
+        z = np.asarray(z, dtype=float)
+        sigma = z[self.s]
+        return z[:self.n0], z[self.y] - self.r, sigma, *arc_lift(sigma, self.r)
+
+    def objective(self, z):
+        free, d, _, g, _, _ = self._parts(z)
+        return self.base.objective(free) + self.a * float(np.sum(2 * d * g + g**2))
+
+    def gradient(self, z):
+        free, d, _, g, g1, _ = self._parts(z)
+        grad = np.concatenate([self.base.gradient(free), np.zeros(len(self.s))])
+        grad[self.y] += 2 * self.a * g
+        grad[self.s] += 2 * self.a * (d + g) * g1
+        return grad
+
+    def constraints(self, z):
+        free, _, sigma, _, _, _ = self._parts(z)
+        return np.concatenate([self.base.constraints(free), free[self.x] + sigma**2 - self.k])
+
+    def jacobian(self, z):
+        free, _, sigma, _, _, _ = self._parts(z)
+        return np.concatenate([self.base.jacobian(free), np.ones(len(self.s)), 2 * sigma])
+
+    def hessian(self, z, lagrange, obj_factor):
+        free, d, _, g, g1, g2 = self._parts(z)
+        lagrange = np.asarray(lagrange, dtype=float)
+        return np.concatenate([
+            self.base.hessian(free, lagrange[:self.m0], obj_factor),
+            obj_factor * 2 * self.a * g1,
+            obj_factor * 2 * self.a * (g1**2 + (d + g) * g2) + 2 * lagrange[self.m0:]])
+
+    def intermediate(self, *args):
+        return self.base.intermediate(*args)
+
+    def violation(self, z) -> float:
+        """The largest constraint or bound violation at ``z``."""
+        z, c = np.asarray(z, dtype=float), self.constraints(z)
+        lower, upper = self._bounds[0], self._bounds[1]
+        return float(max(np.max(np.abs(c[:self.m0]), initial=0.0),
+                         np.max(-c[self.m0:], initial=0.0),
+                         np.max(lower - z, initial=0.0), np.max(z - upper, initial=0.0)))
+
+
+def _setup(model: str, task: str, max_iter: int, nodes: int | None = None):
+    """The plain ``thesis-2025`` run of a cell (on ``nodes`` if given), built, and what the
+    methods use of it."""
+    import nohands.ocp.attempt as attempt
+    from nohands.ocp.exact import interval_functions
+    from nohands.ocp.guess import initial_guess
     from nohands.ocp.solve import _Run
     from nohands.progress import Reporter
     from nohands.spec import run_spec
 
     attempt.EXACT_MAX_ITER = max_iter
-    spec = run_spec({"model": model, "task": task, "profile": "thesis-2025"})
+    spec = run_spec({"model": model, "task": task, "profile": "thesis-2025",
+                     **({"nodes": nodes} if nodes else {})})
     run = _Run(spec, Reporter())
     run._build()
-    problem, weights = run.problem, spec.objective.weight_map
-    s, r, nodes = problem.path.s, problem.path.r, problem.nodes
-    k = s + r
-    x_of, y_of = (slice(problem.state_names.index(n) * nodes,
-                        (problem.state_names.index(n) + 1) * nodes) for n in ("x", "y"))
+    problem = run.problem
     functions = interval_functions(problem.model, problem.solver.method)
+    return (run, problem, spec.objective.weight_map, functions,
+            initial_guess(problem, "path", 0))
+
+
+def _row(run, problem, weights, found, passes, start) -> dict:
+    """A cell's record: the last solve, the point's objective with the reference's own
+    residual, its metrics, the largest constraint or bound violation (``found``'s, unless it
+    gives its own ``violation``) and how many nodes ride the line x = k."""
+    from nohands.ocp.paths import ReferenceTurn
+
+    s, r = problem.path.s, problem.path.r
+    free = found.free[:problem.nlp_size]
+    problem.cost.path, problem.cost._point = ReferenceTurn(s, r), None
+    metrics = run._measure(problem, free)
+    x_of, _ = _columns(problem)
+    on = np.abs(free[x_of] - (s + r)) < ON_LINE
+    _, lower, upper = found.multipliers
+    bound = np.abs(lower[x_of] - upper[x_of])[on]
+    violation = getattr(problem.nlp, "violation", None)  # LiftedNLP's: x held by a constraint
+    return dict(status=found.status, message=found.status_message, converged=found.converged,
+                passes=len(passes), iterations=sum(p["iterations"] for p in passes),
+                objective=passes[-1]["objective"],
+                reference_objective=problem.objective(free, weights),
+                infeasibility=found.infeasibility if violation is None else
+                violation(found.free),
+                energy_J=metrics["energy_J"], rms_m=metrics["rms_m"],
+                on_line=int(on.sum()), nodes=problem.nodes,
+                line_from_s=float(problem.times[np.argmax(on)]) if on.any() else None,
+                line_multiplier=None if violation else float(bound.max(initial=0.0)),
+                wall_s=time.perf_counter() - start, steps=passes)
+
+
+def side_passes(problem, functions, free: np.ndarray, beyond: np.ndarray, weights: dict):
+    """The ``sides`` loop on ``problem`` from ``free`` and the first sides ``beyond``: the
+    last attempt (its iterations the passes' sum), the last sides and each pass' record."""
+    import nohands.ocp.attempt as attempt
+    from nohands.ocp.exact import ExactNLP
+    from nohands.ocp.problem import CollocationProblem
+
+    s, r = problem.path.s, problem.path.r
+    k, x_of, _ = s + r, *_columns(problem)
     bounds = CollocationProblem.bound_arrays(problem)
 
     def pose(beyond):
@@ -90,52 +252,194 @@ def solve_cell(model: str, task: str, max_iter: int, margin: float) -> dict:
         for key, value in problem.ipopt_options:
             problem.nlp.add_option(key, value)
 
-    free = initial_guess(problem, "path", 0)
-    beyond = (free[x_of] >= k) | (free[y_of] >= r - margin)
-    passes, iterations, start = [], 0, time.perf_counter()
+    passes = []
     for _ in range(PASSES):
         pose(beyond)
         guess = free.copy()
         guess[x_of] = np.where(beyond, np.maximum(guess[x_of], k), np.minimum(guess[x_of], k))
         found = attempt.run_ipopt(problem, guess, weights, hessian="exact")
-        iterations += found.iterations
-        free, x, y = found.free, found.free[x_of], found.free[y_of]
-        segmented = problem.objective(free, weights)
+        free, x, y = found.free, *(found.free[c] for c in _columns(problem)[:2])
         near = np.abs(x - k) < ON_LINE
         move = (beyond & near & (y < r)) | (~beyond & near & (y > r))
         passes.append(dict(beyond=int(beyond.sum()), status=found.status,
-                           iterations=found.iterations, objective=segmented,
+                           iterations=found.iterations,
+                           objective=problem.objective(free, weights),
                            moved=int(move.sum())))
         if not found.converged or not move.any():
             break
         beyond = beyond ^ move
-    problem.cost.path, problem.cost._point = ReferenceTurn(s, r), None
-    metrics = run._measure(problem, free)
-    return dict(model=model, task=task, status=found.status,
-                message=found.status_message, converged=found.converged,
-                passes=len(passes), iterations=iterations, objective=segmented,
-                reference_objective=problem.objective(free, weights),
-                infeasibility=found.infeasibility, energy_J=metrics["energy_J"],
-                rms_m=metrics["rms_m"], on_line=int(near.sum()),
-                wall_s=time.perf_counter() - start, max_iter=max_iter, margin=margin,
-                steps=passes)
+    return (dataclasses.replace(found, iterations=sum(p["iterations"] for p in passes)),
+            beyond, passes)
+
+
+def _columns(problem) -> tuple[slice, slice]:
+    """The rear contact's x and y in the free vector."""
+    nodes = problem.nodes
+    return tuple(slice(problem.state_names.index(n) * nodes,
+                       (problem.state_names.index(n) + 1) * nodes) for n in ("x", "y"))
+
+
+def _first_sides(problem, free: np.ndarray, margin: float) -> np.ndarray:
+    """The first assignment: beyond where ``x >= k`` or ``y >= r - margin``."""
+    x_of, y_of = _columns(problem)
+    s, r = problem.path.s, problem.path.r
+    return (free[x_of] >= s + r) | (free[y_of] >= r - margin)
+
+
+def solve_sides(model: str, task: str, max_iter: int, margin: float,
+                nodes: int | None = None, start=None):
+    """Each node bounded to a side of k, the sides moved between solves (the docstring),
+    from the path guess or from ``start``: a ``Trajectory`` and its nodes' sides, resampled.
+    The row, the last point as a ``Trajectory`` and its sides."""
+    from nohands.ocp.guess import Trajectory, initial_guess
+
+    run, problem, weights, functions, free = _setup(model, task, max_iter, nodes)
+    if start is None:
+        beyond = _first_sides(problem, free, margin)
+    else:
+        free = initial_guess(problem, "previous", previous=start[0])
+        beyond = np.interp(problem.times, start[0].times, start[1].astype(float)) >= 0.5
+    began = time.perf_counter()
+    found, beyond, passes = side_passes(problem, functions, free, beyond, weights)
+    row = _row(run, problem, weights, found, passes, began)
+    return row, Trajectory.of(problem, found.free), beyond
+
+
+def solve_tightened(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
+    """The no-counter-steer turn continued from the free turn (nohands' ``tightened``
+    continuation: the steer and yaw bounds moved in steps), each step solved with the
+    ``sides`` loop from the last converged step and its sides."""
+    from nohands.ocp.continuation import bound_family, continue_task
+    from nohands.ocp.guess import initial_guess
+
+    run, problem, weights, functions, _ = _setup(model, task, max_iter, nodes)
+    last = {"problem": problem}
+
+    def solve(posed, free):
+        beyond = last.get("sides")
+        if beyond is None:
+            beyond = _first_sides(posed, free, margin)
+        found, beyond, passes = side_passes(posed, functions, free, beyond, weights)
+        last.setdefault("passes", []).extend(passes)
+        if found.converged:
+            last.update(sides=beyond)
+        last.update(problem=posed, found=found)
+        return found
+
+    began = time.perf_counter()
+    continued = continue_task(bound_family(run.spec.task, run._tightened_pairs()),
+                              run._make_problem, lambda posed: initial_guess(posed, "path"),
+                              solve, print)
+    found = continued.final or last["found"]
+    return {**_row(run, last["problem"], weights, found, last["passes"], began),
+            "continuation": continued.summary, "converged": continued.final is not None}
+
+
+def solve_fine_first(model: str, task: str, max_iter: int, margin: float,
+                     nodes: int) -> dict:
+    """``solve_sides`` on twice the nodes from the path guess, then on ``nodes`` from that
+    optimum (where it converged) and its sides."""
+    fine, trajectory, beyond = solve_sides(model, task, max_iter, margin, nodes=2 * nodes)
+    if not fine["converged"]:  # the row is the fine grid's, under the cell's nodes
+        return {**fine, "nodes": nodes, "fine": fine}
+    row, _, _ = solve_sides(model, task, max_iter, margin, nodes=nodes,
+                            start=(trajectory, beyond))
+    return {**row, "fine": fine}
+
+
+def solve_lifted(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
+    """The lifted nodes' residual through sigma (``LiftedNLP``), the set moved between
+    solves: a lifted node whose residual is negative (the relaxation not exact) leaves it, a
+    node within ``NEAR`` of k with a positive residual joins it."""
+    import nohands.ocp.attempt as attempt
+    from nohands.ocp.exact import ExactNLP
+    from nohands.ocp.paths import ReferenceTurn
+
+    run, problem, weights, functions, free = _setup(model, task, max_iter, nodes)
+    s, r = problem.path.s, problem.path.r
+    k, reference, (x_of, y_of) = s + r, ReferenceTurn(s, r), _columns(problem)
+    columns = np.arange(problem.nodes)
+    tracking = problem.cost.interval * problem.cost.coefficients(weights)[
+        problem.cost.names.index("tracking")]
+    lifted = _first_sides(problem, free, margin)
+    passes, began = [], time.perf_counter()
+    for _ in range(PASSES):
+        problem.cost.path, problem.cost._point = lifted_path(s, r, lifted), None
+        base = ExactNLP(problem, functions)
+        nlp = LiftedNLP(base, lifted, columns + x_of.start, columns + y_of.start, k, r,
+                        tracking)
+        for key, value in problem.ipopt_options:
+            nlp.add_option(key, value)
+        problem.nlp = nlp
+        x = free[x_of][lifted]
+        guess = np.concatenate([free, np.sqrt(np.maximum(k - x, 0.0))])
+        found = attempt.run_ipopt(problem, guess, weights, hessian="exact")
+        z = found.free
+        free, x, y = z[:nlp.n0], z[x_of], z[y_of]
+        residual = y - reference.y(x)
+        leave = lifted & (residual < -ON_LINE)
+        join = ~lifted & (residual > ON_LINE) & (x > k - NEAR)
+        passes.append(dict(lifted=int(lifted.sum()), status=found.status,
+                           iterations=found.iterations, objective=nlp.objective(z),
+                           moved=int(leave.sum() + join.sum())))
+        if not found.converged or not (leave.any() or join.any()):
+            break
+        lifted = (lifted & ~leave) | join
+    return _row(run, problem, weights, found, passes, began)
+
+
+def _sides(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
+    return solve_sides(model, task, max_iter, margin, nodes)[0]
+
+
+METHODS = {"sides": _sides, "fine-first": solve_fine_first, "lifted": solve_lifted,
+           "tightened": solve_tightened}
+ONLY = {"tightened": "turn-no-countersteer"}  # a method for one task only
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| model | task | converged | passes | iterations | objective (segmented) | "
-            "objective (reference residual, same point) | max violation | energy J | RMS m | "
-            "nodes on x = s + r | wall s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    head = ("| model | task | method | nodes | converged | passes | iterations | "
+            "objective (kink-free) | objective (reference residual, same point) | "
+            "max violation | energy J | RMS m | nodes on x = s + r | on it from s | "
+            "largest x-bound multiplier there | wall s |\n" + "|---" * 16 + "|\n")
     return head + "".join(
-        f"| {r['model']} | {r['task']} | {'yes' if r['converged'] else 'NO'} | {r['passes']} "
-        f"| {r['iterations']} | {r['objective']:.8g} | {r['reference_objective']:.8g} | "
-        f"{r['infeasibility']:.2g} | {r['energy_J']:.3f} | {r['rms_m']:.4f} | "
-        f"{r['on_line']} | {r['wall_s']:.1f} |\n" for r in rows)
+        f"| {r['model']} | {r['task']} | {_method(r)} | {r.get('nodes', TASK_NODES)} | "
+        f"{'yes' if r['converged'] else 'NO'} | {r['passes']} | {r['iterations']} | "
+        f"{r['objective']:.8g} | {r['reference_objective']:.8g} | {r['infeasibility']:.2g} | "
+        f"{r['energy_J']:.3f} | {r['rms_m']:.4f} | {r['on_line']} | "
+        f"{_number(r.get('line_from_s'), '.2f')} | {_number(r.get('line_multiplier'), '.3g')} "
+        f"| {r['wall_s']:.1f} |\n" for r in rows)
+
+
+def _number(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def _method(row: dict) -> str:
+    """A row's method (the first record's rows, from before the choice, are ``sides``);
+    ``fine-first`` with its fine grid's outcome."""
+    method = row.get("method", "sides")
+    if method == "tightened":
+        summary = row["continuation"]
+        if summary["fraction_reached"] is None:
+            return "tightened (the free turn did not converge)"
+        reached = ", ".join(f"{name} >= {lo:.3g}" for name, (lo, _) in
+                            summary["reached"].items())
+        return f"tightened (to {100 * summary['fraction_reached']:.0f} % of the way: " \
+            f"{reached}; SI)"
+    if method != "fine-first":
+        return method
+    fine = row["fine"]
+    return (f"fine-first ({fine['nodes']} nodes: {'converged' if fine['converged'] else 'NOT'}"
+            f", {fine['iterations']} its, {fine['wall_s']:.0f} s)")
 
 
 def _rows(results: Path) -> dict:
-    """The cells already run, by (model, task)."""
+    """The cells already run, by (model, task, method, nodes)."""
     try:
-        return {(row["model"], row["task"]): row for row in read_rows("turn_kink", results)}
+        return {(row["model"], row["task"], row.get("method", "sides"),
+                 row.get("nodes", TASK_NODES)): row
+                for row in read_rows("turn_kink", results)}
     except KeyError as error:
         fail("turn_kink", f"cannot read {results}: a row has no {error}")
 
@@ -144,32 +448,45 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.error = partial(fail, "turn_kink")
     parser.add_argument("--only", default="", help="run only cells whose text contains this")
+    parser.add_argument("--method", choices=tuple(METHODS), default="sides")
+    parser.add_argument("--nodes", type=int, default=TASK_NODES,
+                        help=f"collocation nodes (the task's: {TASK_NODES})")
     parser.add_argument("--max-iter", type=int, default=600)
     parser.add_argument("--margin", type=float, default=0.3,
                         help="first assignment: beyond where y >= r - margin [m]")
     parser.add_argument("--results", type=Path, default=HERE / "turn_kink.jsonl")
     args = parser.parse_args()
+    if not 2 <= args.nodes <= 5000:
+        fail("turn_kink", f"--nodes must be in [2, 5000], got {args.nodes}")
     if not args.max_iter >= 1:
         fail("turn_kink", f"--max-iter must be at least 1, got {args.max_iter}")
     if not 0.0 <= args.margin <= 6.0:
         fail("turn_kink", f"--margin must be in [0, 6] m (the turn's radius), got {args.margin}")
     done = _rows(args.results)
     require_writable("turn_kink", args.results.parent)
-    for cell in ((m, t) for m in MODELS for t in TASKS):
-        if cell in done or args.only not in " ".join(cell):
+    counts = sorted({key[3] for key in done} | {args.nodes})
+    cells = [(m, t, method, n) for method in METHODS for n in counts for m in MODELS
+             for t in TASKS]
+    for cell in cells:
+        if cell in done or cell[2:] != (args.method, args.nodes) or \
+                args.only not in " ".join(cell[:2]) or ONLY.get(cell[2], cell[1]) != cell[1]:
             continue
-        row = solve_cell(*cell, args.max_iter, args.margin)
+        row = {"model": cell[0], "task": cell[1], "method": cell[2],
+               **METHODS[cell[2]](*cell[:2], args.max_iter, args.margin, args.nodes),
+               "max_iter": args.max_iter, "margin": args.margin}
         with args.results.open("a") as out:
             out.write(json.dumps(row) + "\n")
-        print(json.dumps({k: v for k, v in row.items() if k != "steps"}), flush=True)
+        print(json.dumps({k: v for k, v in row.items() if k not in ("steps", "fine")}),
+              flush=True)
         done[cell] = row
-    rows = [done[(m, t)] for m in MODELS for t in TASKS if (m, t) in done]
+    rows = [done[cell] for cell in cells if cell in done]
     header = (f"# The reference's turn residual without its kink\n\n{date.today()}, "
               f"{platform.machine()}, {os.cpu_count()} cores, Python "
-              f"{platform.python_version()}. `.venv/bin/python benchmarks/turn_kink.py`: "
-              "`thesis-2025`, the plain turn (5 s, 250 nodes, w_t 1000) from the path guess, "
-              "exact Hessian, at most 600 iterations a pass, first assignment margin 0.3 m "
-              "(see the script's docstring).\n\n")
+              f"{platform.python_version()}. `.venv/bin/python benchmarks/turn_kink.py "
+              "[--method M]`: `thesis-2025`, the plain turn (5 s, 250 nodes, w_t 1000), exact "
+              "Hessian, at most 600 iterations a pass unless the row's record says otherwise "
+              "(`max_iter`), first assignment margin 0.3 m; the methods are in the script's "
+              "docstring.\n\n")
     (HERE / "turn_kink.md").write_text(header + table(rows))
 
 

@@ -1,0 +1,88 @@
+"""benchmarks/turn_kink.py's kink-free residuals pose the reference's turn objective: the
+lifted NLP's value at the least sigma is the reference's, and its derivatives are its own."""
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from nohands.ocp.paths import ReferenceTurn
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def turn_kink():
+    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling script_io
+    try:
+        spec = importlib.util.spec_from_file_location("turn_kink", BENCHMARKS / "turn_kink.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return module
+
+
+def test_arc_lift_is_the_arc_and_its_derivatives(turn_kink):
+    r = 6.0
+    sigma = np.linspace(0.0, 3.0, 301)
+    g, first, second = turn_kink.arc_lift(sigma, r)
+    x = 12.0 - sigma**2
+    arc = x >= 6.0
+    assert np.allclose((r - g)[arc], ReferenceTurn(6.0, r).y(x)[arc], atol=1e-12)
+    assert np.allclose(g[~arc], r)  # y_path = 0 before the arc
+    eps, inner = 1e-6, sigma > 1e-3
+    for value, derivative in ((0, first), (1, second)):
+        up, down = (turn_kink.arc_lift(sigma + d, r)[value] for d in (eps, -eps))
+        assert np.allclose(((up - down) / (2 * eps))[inner], derivative[inner], atol=1e-6)
+
+
+def test_lifted_nlp_is_the_reference_objective_with_its_own_derivatives(turn_kink,
+                                                                         monkeypatch):
+    import nohands.ocp.attempt as attempt
+    from nohands.ocp.exact import ExactNLP
+
+    monkeypatch.setattr(attempt, "EXACT_MAX_ITER", attempt.EXACT_MAX_ITER)  # _setup sets it
+    _, problem, weights, functions, free = turn_kink._setup("single-pin", "turn", 10, 20)
+    s, r = problem.path.s, problem.path.r
+    x_of, y_of = turn_kink._columns(problem)
+    rng = np.random.default_rng(0)
+    free = free + 0.01 * rng.standard_normal(free.size)
+    lifted = turn_kink._first_sides(problem, free, 0.3)
+    assert 0 < lifted.sum() < problem.nodes
+    tracking = problem.cost.interval * problem.cost.coefficients(weights)[
+        problem.cost.names.index("tracking")]
+    with problem.weighted(weights):
+        reference = problem.objective(free, weights)
+        problem.cost.path, problem.cost._point = turn_kink.lifted_path(s, r, lifted), None
+        columns = np.arange(problem.nodes)
+        nlp = turn_kink.LiftedNLP(ExactNLP(problem, functions), lifted, columns + x_of.start,
+                                  columns + y_of.start, s + r, r, tracking)
+        sigma = np.sqrt(np.maximum(s + r - free[x_of][lifted], 0.0)) + 0.05
+        z = np.concatenate([free, sigma])
+        least = np.concatenate([free, sigma - 0.05])
+        assert nlp.objective(least) == pytest.approx(reference, rel=1e-12)
+        m, n = nlp._m, nlp._n
+        lam = rng.standard_normal(m)
+        jr, jc = nlp.jacobianstructure()
+        hr, hc = nlp.hessianstructure()
+        assert np.all(hr >= hc)
+
+        def lagrangian_gradient(point):
+            jacobian = sp.coo_matrix((nlp.jacobian(point), (jr, jc)), shape=(m, n))
+            return nlp.gradient(point) + jacobian.T @ lam
+
+        hessian = sp.coo_matrix((nlp.hessian(z, lam, 1.0), (hr, hc)), shape=(n, n)).toarray()
+        hessian = hessian + np.tril(hessian, -1).T
+        eps = 1e-7
+        for i in [*nlp.s, *nlp.y[:3], *nlp.x[:3]]:
+            step = np.zeros(n)
+            step[i] = eps
+            assert (nlp.objective(z + step) - nlp.objective(z - step)) / (2 * eps) == \
+                pytest.approx(nlp.gradient(z)[i], abs=1e-6)
+            column = (lagrangian_gradient(z + step) - lagrangian_gradient(z - step)) / (2 * eps)
+            assert np.allclose(column, hessian[:, i], atol=1e-5)
