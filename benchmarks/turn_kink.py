@@ -19,14 +19,15 @@ kink (``--method``):
 - ``tightened`` (no-counter-steer turns only): nohands' ``tightened`` continuation from the
   free turn (the steer and yaw bounds moved in steps, ``nohands.ocp.continuation``), each
   step solved with the ``sides`` loop; the row keeps the steps and how far they got.
+  ``fine-tightened``: the same, the free turn started from its optimum on twice the nodes.
 
 Each row gives the last solve's status, the passes and iterations, the objective with the
 kink-free residual and with the reference's own residual at the same point, energy and RMS,
 and how many nodes ride the line ``x = k``.
 
-Run: ``.venv/bin/python benchmarks/turn_kink.py [--method sides|fine-first|lifted|tightened]
-[--only TEXT] [--nodes 250] [--max-iter 600] [--margin 0.3]`` (appends to
-benchmarks/turn_kink.jsonl, skipping rows already there, and writes benchmarks/turn_kink.md).
+Run: ``.venv/bin/python benchmarks/turn_kink.py [--method M] [--only TEXT] [--nodes 250]
+[--max-iter 600] [--margin 0.3]`` (appends to benchmarks/turn_kink.jsonl, skipping rows
+already there, and writes benchmarks/turn_kink.md).
 """
 from __future__ import annotations
 
@@ -305,15 +306,32 @@ def solve_sides(model: str, task: str, max_iter: int, margin: float,
     return row, Trajectory.of(problem, found.free), beyond
 
 
-def solve_tightened(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
+def solve_tightened(model: str, task: str, max_iter: int, margin: float, nodes: int,
+                    fine: bool = False) -> dict:
     """The no-counter-steer turn continued from the free turn (nohands' ``tightened``
     continuation: the steer and yaw bounds moved in steps), each step solved with the
-    ``sides`` loop from the last converged step and its sides."""
+    ``sides`` loop from the last converged step and its sides; the free turn from the path
+    guess or (``fine``) from its optimum on twice the nodes, as ``fine-first``."""
     from nohands.ocp.continuation import bound_family, continue_task
-    from nohands.ocp.guess import initial_guess
+    from nohands.ocp.guess import Trajectory, initial_guess
 
     run, problem, weights, functions, _ = _setup(model, task, max_iter, nodes)
+    family = bound_family(run.spec.task, run._tightened_pairs())
     last = {"problem": problem}
+
+    def first_guess(posed):
+        if not fine:
+            return initial_guess(posed, "path")
+        doubled = run._make_problem(dataclasses.replace(family.easy, nodes=2 * posed.nodes))
+        free = initial_guess(doubled, "path")
+        found, beyond, passes = side_passes(doubled, functions, free,
+                                            _first_sides(doubled, free, margin), weights)
+        last["fine"] = dict(nodes=doubled.nodes, converged=found.converged,
+                            iterations=found.iterations, objective=passes[-1]["objective"])
+        if not found.converged:
+            return initial_guess(posed, "path")
+        last["sides"] = np.interp(posed.times, doubled.times, beyond.astype(float)) >= 0.5
+        return initial_guess(posed, "previous", previous=Trajectory.of(doubled, found.free))
 
     def solve(posed, free):
         beyond = last.get("sides")
@@ -327,12 +345,11 @@ def solve_tightened(model: str, task: str, max_iter: int, margin: float, nodes: 
         return found
 
     began = time.perf_counter()
-    continued = continue_task(bound_family(run.spec.task, run._tightened_pairs()),
-                              run._make_problem, lambda posed: initial_guess(posed, "path"),
-                              solve, print)
+    continued = continue_task(family, run._make_problem, first_guess, solve, print)
     found = continued.final or last["found"]
     return {**_row(run, last["problem"], weights, found, last["passes"], began),
-            "continuation": continued.summary, "converged": continued.final is not None}
+            "continuation": continued.summary, "converged": continued.final is not None,
+            **({"fine": last["fine"]} if fine else {})}
 
 
 def solve_fine_first(model: str, task: str, max_iter: int, margin: float,
@@ -393,8 +410,10 @@ def _sides(model: str, task: str, max_iter: int, margin: float, nodes: int) -> d
 
 
 METHODS = {"sides": _sides, "fine-first": solve_fine_first, "lifted": solve_lifted,
-           "tightened": solve_tightened}
-ONLY = {"tightened": "turn-no-countersteer"}  # a method for one task only
+           "tightened": solve_tightened,
+           "fine-tightened": partial(solve_tightened, fine=True)}
+ONLY = {"tightened": "turn-no-countersteer",  # methods for one task only
+        "fine-tightened": "turn-no-countersteer"}
 
 
 def table(rows: list[dict]) -> str:
@@ -419,13 +438,13 @@ def _method(row: dict) -> str:
     """A row's method (the first record's rows, from before the choice, are ``sides``);
     ``fine-first`` with its fine grid's outcome."""
     method = row.get("method", "sides")
-    if method == "tightened":
+    if method in ("tightened", "fine-tightened"):
         summary = row["continuation"]
         if summary["fraction_reached"] is None:
-            return "tightened (the free turn did not converge)"
+            return f"{method} (the free turn did not converge)"
         reached = ", ".join(f"{name} >= {lo:.3g}" for name, (lo, _) in
                             summary["reached"].items())
-        return f"tightened (to {100 * summary['fraction_reached']:.0f} % of the way: " \
+        return f"{method} (to {100 * summary['fraction_reached']:.0f} % of the way: " \
             f"{reached}; SI)"
     if method != "fine-first":
         return method
