@@ -502,10 +502,11 @@ def main() -> None:
     header = (f"# The reference's turn residual without its kink\n\n{date.today()}, "
               f"{platform.machine()}, {os.cpu_count()} cores, Python "
               f"{platform.python_version()}. `.venv/bin/python benchmarks/turn_kink.py "
-              "[--method M]`: `thesis-2025`, the plain turn (5 s, 250 nodes, w_t 1000), exact "
-              "Hessian, at most 600 iterations a pass unless the row's record says otherwise "
-              "(`max_iter`), first assignment margin 0.3 m; the methods are in the script's "
-              "docstring.\n\n")
+              "[--method M] [--nodes N]`: `thesis-2025`, the plain turn (5 s, w_t 1000) on "
+              "the row's nodes, exact Hessian, at most 600 iterations a pass unless the row's "
+              "record says otherwise (`max_iter`), first assignment margin 0.3 m; the methods "
+              "are in the script's docstring. Rows were taken two at a time on the two cores "
+              "(wall times of a shared machine).\n\n")
     (HERE / "turn_kink.md").write_text(header + table(rows))
 
 
