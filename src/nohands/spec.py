@@ -250,6 +250,17 @@ def _check_size(task: TaskSpec) -> None:
     check_limit("nodes", task.nodes, "the number of nodes")
 
 
+def _check_measured_nodes(task: TaskSpec, profile: str) -> None:
+    """A task with a node past its profile's first determined one, where metrics begin."""
+    from nohands.ocp.conventions import CONVENTIONS
+
+    first = CONVENTIONS[profile].first_node
+    if task.nodes <= first:
+        raise InputError(f"a {profile} task needs at least {first + 1} nodes (its start is "
+                         f"at node {CONVENTIONS[profile].initial_node} and what it measures "
+                         f"begins at node {first}), got {task.nodes}")
+
+
 def _check_ipopt(options: dict) -> None:
     """IPOPT options: names as text, values numbers or text."""
     for key, value in options.items():
@@ -358,6 +369,7 @@ def run_spec(options: dict | None = None, **more) -> RunSpec:
 
     subject = SubjectSpec(o["bicycle"], rider, o["profile"], o["spring"], 0.0,
                           o["shift_factor"], check_overrides(o["set"]))
+    _check_measured_nodes(task, subject.profile)
     check_joint_springs(subject.overrides, layout)
     solver = SolverSpec(method=o["method"], backend=o["backend"], max_iter=o["max_iter"],
                         options=tuple(sorted((o["ipopt"] or {}).items())), guess=o["guess"],

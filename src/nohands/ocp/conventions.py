@@ -30,6 +30,13 @@ class Conventions:
     reference_bounds: bool = False
     reference_turn: bool = False
 
+    @property
+    def first_node(self) -> int:
+        """The first node the start and the dynamics determine: 0, or 2 where the start is
+        imposed at node 1 (thesis-2025), since node 0 is then free and node 1's speeds are
+        its difference quotient. Metrics and the verification begin there."""
+        return self.initial_node + 1 if self.initial_node > 0 else 0
+
 
 CONVENTIONS = {"default": Conventions(),
                "thesis-2025": Conventions(1, True, "duration/N", True, True)}

@@ -337,11 +337,8 @@ class CollocationProblem:
 
     @property
     def first_node(self) -> int:
-        """The first node the start and the dynamics determine: 0, or 2 where the start is
-        imposed at node 1 (thesis-2025), since node 0 is then free and node 1's speeds are
-        its difference quotient."""
-        first = self.conventions.initial_node
-        return first + 1 if first > 0 else 0
+        """The first node the start and the dynamics determine (``Conventions.first_node``)."""
+        return self.conventions.first_node
 
     def bounds_of(self, task: TaskSpec) -> dict[str, tuple[float, float]]:
         """The bounds of every variable that ``task`` (this task or another one on the same
