@@ -475,8 +475,8 @@ def main() -> None:
                         help="first assignment: beyond where y >= r - margin [m]")
     parser.add_argument("--results", type=Path, default=HERE / "turn_kink.jsonl")
     args = parser.parse_args()
-    if not 2 <= args.nodes <= 5000:
-        fail("turn_kink", f"--nodes must be in [2, 5000], got {args.nodes}")
+    if not 3 <= args.nodes <= 5000:  # thesis-2025 measures from node 2
+        fail("turn_kink", f"--nodes must be in [3, 5000], got {args.nodes}")
     if not args.max_iter >= 1:
         fail("turn_kink", f"--max-iter must be at least 1, got {args.max_iter}")
     if not 0.0 <= args.margin <= 6.0:
