@@ -137,7 +137,7 @@ SOLVE_CASES += [
 ]
 IPOPT_CASES = [("solve", "--speed", "14", "--ipopt", item) for item in (
     "max_iter=nan", "max_iter=inf", "max_iter=1e300", "max_iter=2000000", "tol=nan",
-    "tol=inf", "=5", "noequals", "max_iter=-1e400", "tol=abc", "max_iter=0")]
+    "tol=inf", "=5", "noequals", "max_iter=-1e400", "max_iter=0")]
 IPOPT_CASES += [("solve", "--speed", "14", "--json", "--ipopt", item) for item in (
     "print_level=5", "print_level=12", "print_level=1", "sb=no", "print_user_options=yes",
     "print_timing_statistics=yes", "print_options_documentation=yes")]

@@ -426,6 +426,8 @@ def test_solve_json_and_run_folder(data_path, tmp_path, capsys):
     (("--speed", "14", "--nodes", "1"), "at least 2 nodes"),
     (("--task", "turn", "--profile", "thesis-2025", "--nodes", "2"),
      "a thesis-2025 task needs at least 3 nodes"),
+    (("--task", "turn", "--nodes", "20", "--ipopt", "tol=abc"),  # when the problem is posed
+     "IPOPT rejects the option tol=abc"),
     (("--speed", "14", "--rms", "0"), "the target RMS must be positive"),
     (("--speed", "14", "--bound", "roll=1:-1"), "infeasible bound"),
     (("--speed", "14", "--bound", "x=0:10"), "infeasible bounds: the final x = 30"),
