@@ -251,7 +251,7 @@ def _check_size(task: TaskSpec) -> None:
 
 
 def _check_measured_nodes(task: TaskSpec, profile: str) -> None:
-    """A task with a node past its profile's first determined one, where metrics begin."""
+    """The task reaches the first node its profile determines, where the metrics begin."""
     from nohands.ocp.conventions import CONVENTIONS
 
     first = CONVENTIONS[profile].first_node
