@@ -240,7 +240,7 @@ def side_passes(problem, functions, free: np.ndarray, beyond: np.ndarray, weight
     from nohands.ocp.problem import CollocationProblem
 
     s, r = problem.path.s, problem.path.r
-    k, x_of, _ = s + r, *_columns(problem)
+    k, (x_of, y_of) = s + r, _columns(problem)
     bounds = CollocationProblem.bound_arrays(problem)
 
     def pose(beyond):
@@ -259,7 +259,7 @@ def side_passes(problem, functions, free: np.ndarray, beyond: np.ndarray, weight
         guess = free.copy()
         guess[x_of] = np.where(beyond, np.maximum(guess[x_of], k), np.minimum(guess[x_of], k))
         found = attempt.run_ipopt(problem, guess, weights, hessian="exact")
-        free, x, y = found.free, *(found.free[c] for c in _columns(problem)[:2])
+        free, x, y = found.free, found.free[x_of], found.free[y_of]
         near = np.abs(x - k) < ON_LINE
         move = (beyond & near & (y < r)) | (~beyond & near & (y > r))
         passes.append(dict(beyond=int(beyond.sum()), status=found.status,
@@ -278,6 +278,11 @@ def _columns(problem) -> tuple[slice, slice]:
     nodes = problem.nodes
     return tuple(slice(problem.state_names.index(n) * nodes,
                        (problem.state_names.index(n) + 1) * nodes) for n in ("x", "y"))
+
+
+def _resampled_sides(times: np.ndarray, trajectory, beyond: np.ndarray) -> np.ndarray:
+    """``beyond`` of ``trajectory``'s nodes at ``times`` (the nearer node's side)."""
+    return np.interp(times, trajectory.times, beyond.astype(float)) >= 0.5
 
 
 def _first_sides(problem, free: np.ndarray, margin: float) -> np.ndarray:
@@ -299,7 +304,7 @@ def solve_sides(model: str, task: str, max_iter: int, margin: float,
         beyond = _first_sides(problem, free, margin)
     else:
         free = initial_guess(problem, "previous", previous=start[0])
-        beyond = np.interp(problem.times, start[0].times, start[1].astype(float)) >= 0.5
+        beyond = _resampled_sides(problem.times, *start)
     began = time.perf_counter()
     found, beyond, passes = side_passes(problem, functions, free, beyond, weights)
     row = _row(run, problem, weights, found, passes, began)
@@ -330,8 +335,9 @@ def solve_tightened(model: str, task: str, max_iter: int, margin: float, nodes: 
                             iterations=found.iterations, objective=passes[-1]["objective"])
         if not found.converged:
             return initial_guess(posed, "path")
-        last["sides"] = np.interp(posed.times, doubled.times, beyond.astype(float)) >= 0.5
-        return initial_guess(posed, "previous", previous=Trajectory.of(doubled, found.free))
+        trajectory = Trajectory.of(doubled, found.free)
+        last["sides"] = _resampled_sides(posed.times, trajectory, beyond)
+        return initial_guess(posed, "previous", previous=trajectory)
 
     def solve(posed, free):
         beyond = last.get("sides")
