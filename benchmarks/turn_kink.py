@@ -3,7 +3,7 @@
 Under ``thesis-2025`` the turn's tracking residual is the reference's ``y - y_path(x)``
 (``ReferenceTurn``, docs/profiles.md item 8), whose slope is unbounded as x reaches
 ``k = s + r`` from below and zero beyond. Four ways to pose the same objective without the
-kink (``--method``):
+kink, and one relaxation of it (``--method``):
 
 - ``sides``: each node is assigned to a side of ``k`` and bounded to it (before: ``x <= k``
   with the arc's residual; beyond: ``x >= k`` with ``y - r``), which is exact on each side,
@@ -18,6 +18,11 @@ kink (``--method``):
   with ``x + sigma^2 >= k`` and the residual ``y - r + g(sigma)``, ``g`` the arc's depth
   below ``y = r`` at ``x = k - sigma^2``, smooth in sigma (``LiftedNLP``); exact where the
   residual is positive; the set is updated between solves.
+- ``slack``: ``sides`` with the nodes beyond bounded at ``x >= k - slack`` (a relaxation:
+  there a node a little before k keeps the residual ``y - r``), the slack taken down a
+  ladder (``SLACKS``) to 0, each step from the last converged one's point and sides; the
+  row is the last step's, with each step's outcome and reference objective
+  (``slack_steps``).
 - ``tightened`` (no-counter-steer turns only): nohands' ``tightened`` continuation from the
   free turn (the steer and yaw bounds moved in steps, ``nohands.ocp.continuation``), each
   step solved with the ``sides`` loop; the row keeps the steps and how far they got.
@@ -58,6 +63,7 @@ TASKS = ("turn", "turn-no-countersteer")
 HERE = Path(__file__).resolve().parent
 NEAR = 1.0  # m: a node this near k with a positive residual joins the lifted set
 TASK_NODES = 250  # the turn's own (5 s, 50 a second)
+SLACKS = (0.05, 0.01, 2e-3, 4e-4, 8e-5, 1.6e-5, 3.2e-6, 6.4e-7, 0.0)  # m, the slack method's
 
 
 def lifted_path(section: float, radius: float, lifted: np.ndarray):
@@ -212,7 +218,7 @@ def _row(run, problem, weights, found, passes, start) -> dict:
 
 
 def side_passes(problem, free: np.ndarray, beyond: np.ndarray, weights: dict,
-                max_iter: int):
+                max_iter: int, slack: float = 0.0):
     """nohands' sides loop (``nohands.ocp.sides``) on ``problem`` from ``free`` and the first
     sides ``beyond``, at most ``max_iter`` iterations a pass: the last attempt (its
     iterations the passes' sum), the last sides and each pass' record."""
@@ -220,7 +226,8 @@ def side_passes(problem, free: np.ndarray, beyond: np.ndarray, weights: dict,
     from nohands.ocp.sides import solve_sided
 
     found = solve_sided(problem, free, weights,
-                        partial(run_once, hessian="exact", limit=max_iter), beyond=beyond)
+                        partial(run_once, hessian="exact", limit=max_iter), beyond=beyond,
+                        slack=slack)
     last = np.zeros(problem.nodes, dtype=bool)
     last[found.sides["beyond_nodes"]] = True
     return found, last, found.sides["steps"]
@@ -309,6 +316,23 @@ def solve_fine_first(model: str, task: str, max_iter: int, margin: float,
     return {**row, "fine": fine}
 
 
+def solve_slack(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
+    """``sides`` with the beyond nodes' bound relaxed by each of ``SLACKS`` in turn, from the
+    path guess, each step from the last converged one; stops at a step that fails."""
+    run, problem, weights, free = _setup(model, task, max_iter, nodes)
+    beyond, steps, began = first_sides(problem, free, margin), [], time.perf_counter()
+    for slack in SLACKS:
+        found, last, passes = side_passes(problem, free, beyond, weights, max_iter, slack)
+        row = _row(run, problem, weights, found, passes, began)
+        steps.append({"slack_m": slack, **{key: row[key] for key in (
+            "converged", "iterations", "objective", "reference_objective", "infeasibility")}})
+        if not found.converged:
+            break
+        free, beyond = found.free, last
+    return {**row, "iterations": sum(step["iterations"] for step in steps),
+            "slack_steps": steps}
+
+
 def solve_lifted(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
     """The lifted nodes' residual through sigma (``LiftedNLP``), the set moved between
     solves: a lifted node whose residual is negative (the relaxation not exact) leaves it, a
@@ -354,6 +378,7 @@ def _sides(model: str, task: str, max_iter: int, margin: float, nodes: int) -> d
 
 
 METHODS = {"sides": _sides, "fine-first": solve_fine_first, "lifted": solve_lifted,
+           "slack": solve_slack,
            "tightened": solve_tightened,
            "fine-tightened": partial(solve_tightened, fine=True)}
 ONLY = {"tightened": "turn-no-countersteer",  # methods for one task only
@@ -390,6 +415,12 @@ def _method(row: dict) -> str:
                             summary["reached"].items())
         return f"{method} (to {100 * summary['fraction_reached']:.0f} % of the way: " \
             f"{reached}; SI)"
+    if method == "slack":
+        held = [step for step in row["slack_steps"] if step["converged"]]
+        if not held:
+            return "slack (no step converged)"
+        return (f"slack (converged down to {held[-1]['slack_m']:.2g} m, reference objective "
+                f"there {held[-1]['reference_objective']:.8g})")
     if method != "fine-first":
         return method
     fine = row["fine"]

@@ -111,3 +111,24 @@ def test_run_ipopt_runs_the_sides_loop_on_the_reference_turn(problem):
                         hessian="limited-memory")
     assert limited.sides is None
     assert replace(found, sides=None).summary()["sides"] is None
+
+
+def test_slack_relaxes_only_the_bound_beyond(problem):
+    """``slack`` moves the beyond nodes' bound to x >= k - slack (benchmarks/turn_kink.py's
+    relaxation); the nodes before keep x <= k."""
+    x_of, y_of = path_columns(problem)
+    path = problem.cost.path
+    k = path.s + path.r
+    guess = np.zeros(problem.nlp_size)
+    guess[x_of] = guess[y_of] = np.linspace(0.0, 12.0, problem.nodes)
+    posed = {}
+
+    def solve_once(p, free, w, warm):
+        beyond = p.cost.path.beyond
+        posed.update(lower=p.nlp.lower_bound[x_of][beyond],
+                     upper=p.nlp.upper_bound[x_of][~beyond])
+        return Attempt(free, 0, "ok", 0.0, 0.0, 1, "exact", 0.1, False, dict(w))
+
+    solve_sided(problem, guess, problem.default_weights, solve_once, slack=1e-3)
+    assert posed["lower"].size and np.all(posed["lower"] == pytest.approx(k - 1e-3))
+    assert posed["upper"].size and np.all(posed["upper"] <= k)
