@@ -15,6 +15,7 @@ from nohands.studies.reproduce import (
     TABLE_3_1,
     _lane_table,
     _sprung_lane_table,
+    _studies,
     _turn_seeds,
     reproduce,
 )
@@ -45,6 +46,8 @@ def test_lane_table_side_by_side(tmp_path):
                                                              "not-converged")
     rows[("single-pin", "lane-switch", 19.5, 0.0)] = fake_row(
         {"energy_J": 120.0, "calibrated": False}, "not-calibrated")
+    spherical = "seat=pin,torso=spherical,neck=weld"
+    rows[(spherical, "lane-switch", 8.0, 0.0)] = fake_row({}, "not-converged")
     files = _lane_table(rows, tmp_path, "table-3.1")
     assert {f.name for f in files} == {"table.md", "table.csv", "figure.png"}
     table = list(csv.reader((tmp_path / "table.csv").open()))
@@ -60,9 +63,35 @@ def test_lane_table_side_by_side(tmp_path):
     assert body["double-pin"][header.index("not calibrated [km/h]")] == ""
     markdown = (tmp_path / "table.md").read_text()
     assert "+10%" in markdown and "| 120† |" in markdown
-    extra = body[EXTRA_MODELS["seat=pin,torso=spherical,neck=weld"]]  # beyond the thesis
+    extra = body[EXTRA_MODELS[spherical]]  # beyond the thesis
     assert "not in the thesis" in extra[0] and all(v == "" for v in extra[1:])
     assert "not in the thesis" in markdown
+    assert EXTRA_MODELS["double-combi,legs=pedalling"] not in body  # not studied: no row
+    assert "Not run" not in markdown
+
+
+def test_a_cell_not_run_says_so(tmp_path):
+    """The pedalling legs' 8 km/h cell is not run (NOT_RUN): the study leaves it out, the
+    table says 'not run' there and why below it."""
+    legs = "double-combi,legs=pedalling"
+    study = _studies("table-3.1", "default", 1, None)
+    speeds = sorted(c["speed"] for c in study.cases if c["model"] == legs)
+    assert speeds == [10.0, 12.0, 14.0, 16.0, 19.5]
+    rows = {(legs, "lane-switch", 14.0, 0.0): fake_row({"energy_J": 50.0})}
+    _lane_table(rows, tmp_path, "table-3.1")
+    table = list(csv.reader((tmp_path / "table.csv").open()))
+    header, body = table[0], {r[0]: r for r in table[1:]}
+    row = body[EXTRA_MODELS[legs]]
+    assert row[header.index("8 km/h")] == "not run" and row[header.index("14 km/h")] == "50.0"
+    assert "Not run: double-combi, pedalling legs" in (tmp_path / "table.md").read_text()
+
+
+def test_extra_rows_by_profile():
+    """thesis-2025 has no pedalling legs: its Table 3.1 study leaves that row out."""
+    for profile, legs in (("default", True), ("thesis-2025", False)):
+        models = {case["model"] for case in _studies("table-3.1", profile, 1, None).cases}
+        assert ("double-combi,legs=pedalling" in models) is legs
+        assert set(MODELS) | {"seat=pin,torso=spherical,neck=weld"} <= models
 
 
 def test_spring_fit_minimum(tmp_path):

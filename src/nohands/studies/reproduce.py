@@ -7,11 +7,12 @@ minima). Targets: ``table-3.1`` (energy, double lane switch), ``table-c.1`` (ave
 same runs), ``table-3.2`` (90 deg turn with and without counter-steering), ``crosswind``,
 ``sprung-lane-switch``, ``sprung-crosswind``, ``stability``, and ``all``. Tables 3.1 and C.1
 also carry rows for models beyond the thesis (``EXTRA_MODELS``, labelled as such, no thesis
-value).
+value; a row that one profile only has, ``EXTRA_PROFILES``; cells left out, ``NOT_RUN``).
 """
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,14 @@ MODELS = ("single-pin", "double-pin", "triple-pin", "single-combi", "double-comb
           "triple-combi", "single-torso")
 EXTRA_MODELS = {  # lane-switch rows beyond the thesis: model -> label in the tables
     "seat=pin,torso=spherical,neck=weld": "pin seat, spherical torso (not in the thesis)",
+    "double-combi,legs=pedalling": "double-combi, pedalling legs (not in the thesis)",
+}
+EXTRA_PROFILES = {  # extra rows that one profile only has: thesis-2025 has no pedalling legs
+    "double-combi,legs=pedalling": "default",
+}
+NOT_RUN = {  # (model, speed [km/h]) -> why the table shows 'not run' there
+    ("double-combi,legs=pedalling", 8.0): "no start converges on it, and its failing solves "
+    "take over half an hour (docs/models.md, 'Pedalling legs')",
 }
 TABLE_3_1 = {  # energy [J], thesis Table 3.1
     "single-pin": (11.75, 8.46, 7.40, 6.16, 7.37, 13.85),
@@ -74,9 +83,11 @@ def _studies(target: str, profile: str, starts: int, store: Path):
     unit = {"speed_unit": "km/h"}  # the thesis' speeds; the stores' case ids stay as they were
     lane = [{"when": {"speed": v}, "duration": d} for v, d in DURATIONS.items()]
     if target in ("table-3.1", "table-c.1"):
-        return make_study("lane-switch", {"model": [*MODELS, *EXTRA_MODELS],
-                                          "speed": list(SPEEDS)},
-                          {**common, "task": "lane-switch", "rms": 0.10}, lane, store, **unit)
+        study = make_study("lane-switch", {"model": [*MODELS, *_extra_models(profile)],
+                                           "speed": list(SPEEDS)},
+                           {**common, "task": "lane-switch", "rms": 0.10}, lane, store, **unit)
+        return replace(study, cases=[case for case in study.cases
+                                     if (case["model"], case["speed"]) not in NOT_RUN])
     if target == "table-3.2":
         return make_study("turn", {"model": list(TABLE_3_2), "task": list(TASKS_3_2)},
                           {**common, "tracking_weight": 1000.0}, None, store, **unit)
@@ -94,6 +105,11 @@ def _studies(target: str, profile: str, starts: int, store: Path):
                           {**common, "model": "double-combi", "task": "crosswind",
                            "tracking_weight": 100.0}, None, store, **unit)
     raise InputError(f"unknown target {target!r}; choose one of {', '.join(TARGETS)}")
+
+
+def _extra_models(profile: str) -> list[str]:
+    """The rows beyond the thesis that ``profile`` has (``EXTRA_PROFILES``)."""
+    return [m for m in EXTRA_MODELS if EXTRA_PROFILES.get(m, profile) == profile]
 
 
 def reproduce(target: str, profile: str = "thesis-2025", workers: int = 1,
@@ -245,11 +261,14 @@ def _lane_table(rows, folder, target):
     header = ["model"] + [h for v in SPEEDS for h in (f"{v:g} km/h", "thesis", "diff")] + [
         "not calibrated [km/h]"]
     table, curves = [], {}
-    for model in (*MODELS, *EXTRA_MODELS):
+    studied = {model for model, *_ in rows}  # an extra row only where its profile has it
+    models = (*MODELS, *(m for m in EXTRA_MODELS if m in studied))
+    for model in models:
         cells, ours_line = [EXTRA_MODELS.get(model, model)], []
         for v, theirs in zip(SPEEDS, thesis.get(model, (None,) * len(SPEEDS)), strict=True):
             ours = _value(rows.get((model, "lane-switch", v, 0.0)), key)
-            cells += [ours, theirs, _relative(ours, theirs)]
+            cells += ["not run" if (model, v) in NOT_RUN else ours, theirs,
+                      _relative(ours, theirs)]
             ours_line.append(ours)
         cells.append(" ".join(f"{v:g}" for v, ours in zip(SPEEDS, ours_line, strict=True)
                               if isinstance(ours, _Missed)))
@@ -260,7 +279,9 @@ def _lane_table(rows, folder, target):
     files = _write(folder, f"{title} [{unit}], double lane switch, RMS 0.10 m", header,
                    table, "Ours (converged cases only), the thesis' value and the relative "
                    f"difference. Durations as in the thesis. {MISSED_NOTE} Rows marked 'not "
-                   "in the thesis' are models the thesis did not solve (no thesis value).")
+                   "in the thesis' are models the thesis did not solve (no thesis value)."
+                   + "".join(f" Not run: {EXTRA_MODELS.get(m, m)} at {v:g} km/h: {why}."
+                             for (m, v), why in NOT_RUN.items() if m in models))
     files.append(_lane_figure(curves, thesis, key, unit, folder / "figure.png"))
     return files
 
@@ -271,8 +292,8 @@ def _lane_figure(curves, thesis, key, unit, path):
     from nohands.plots import _save
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, model in enumerate((*MODELS, *EXTRA_MODELS)):
-        ours = [np.nan if v is None else v for v in curves[model]]
+    for i, (model, line) in enumerate(curves.items()):
+        ours = [np.nan if v is None else v for v in line]
         ax.plot(SPEEDS, ours, "-o", color=f"C{i}", label=EXTRA_MODELS.get(model, model))
         if model in thesis:
             theirs = [np.nan if v is None else v for v in thesis[model]]
