@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 from typing import NoReturn
 
@@ -44,8 +45,8 @@ def require_writable(script: str, folder: Path, create: bool = False) -> None:
     try:
         if create:
             folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / f".{script}.probe"
-        probe.write_text("")
-        probe.unlink()
+        # a probe of this process' own: two runs of a script in one folder do not race
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=f".{script}.", suffix=".probe"):
+            pass
     except OSError as error:
         fail(script, f"cannot write in {folder}: {error}")

@@ -3,7 +3,7 @@
 Under ``thesis-2025`` the turn's tracking residual is the reference's ``y - y_path(x)``
 (``ReferenceTurn``, docs/profiles.md item 8), whose slope is unbounded as x reaches
 ``k = s + r`` from below and zero beyond. Four ways to pose the same objective without the
-kink, and one relaxation of it (``--method``):
+kink, and two relaxations of it (``--method``):
 
 - ``sides``: each node is assigned to a side of ``k`` and bounded to it (before: ``x <= k``
   with the arc's residual; beyond: ``x >= k`` with ``y - r``), which is exact on each side,
@@ -23,6 +23,9 @@ kink, and one relaxation of it (``--method``):
   ladder (``SLACKS``) to 0, each step from the last converged one's point and sides; the
   row is the last step's, with each step's outcome and reference objective
   (``slack_steps``).
+- ``free-end``: ``sides`` with the last ``FREE_END`` nodes' side bound dropped (another
+  relaxation: a node there before k keeps ``y - r``, at most the reference's residual where
+  y > r); the row gives the reference's objective at the end point.
 - ``tightened`` (no-counter-steer turns only): nohands' ``tightened`` continuation from the
   free turn (the steer and yaw bounds moved in steps, ``nohands.ocp.continuation``), each
   step solved with the ``sides`` loop; the row keeps the steps and how far they got.
@@ -63,6 +66,7 @@ TASKS = ("turn", "turn-no-countersteer")
 HERE = Path(__file__).resolve().parent
 NEAR = 1.0  # m: a node this near k with a positive residual joins the lifted set
 TASK_NODES = 250  # the turn's own (5 s, 50 a second)
+FREE_END = 4  # the free-end method's nodes without a side bound (3 did not converge)
 SLACKS = (0.05, 0.01, 2e-3, 4e-4, 8e-5, 1.6e-5, 3.2e-6, 6.4e-7, 0.0)  # m, the slack method's
 
 
@@ -333,6 +337,32 @@ def solve_slack(model: str, task: str, max_iter: int, margin: float, nodes: int)
             "slack_steps": steps}
 
 
+def solve_free_end(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
+    """``sides`` from the path guess with the last ``FREE_END`` nodes' side bound dropped."""
+    from nohands.ocp.attempt import run_once
+    from nohands.ocp.sides import solve_sided
+
+    run, problem, weights, free = _setup(model, task, max_iter, nodes)
+    x_of, _ = _columns(problem)
+    end = slice(x_of.stop - FREE_END, x_of.stop)
+
+    def free_end_once(posed, start, w, warm):
+        sided = posed.nlp
+        lower, upper = sided.lower_bound.copy(), sided.upper_bound.copy()
+        lower[end], upper[end] = posed.bounds["x"]
+        posed.nlp = posed.bounded_nlp(lower, upper)
+        try:
+            return run_once(posed, start, w, warm, "exact", max_iter)
+        finally:
+            posed.nlp = sided
+
+    began = time.perf_counter()
+    found = solve_sided(problem, free, weights, free_end_once,
+                        beyond=first_sides(problem, free, margin))
+    return {**_row(run, problem, weights, found, found.sides["steps"], began),
+            "free_end": FREE_END}
+
+
 def solve_lifted(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
     """The lifted nodes' residual through sigma (``LiftedNLP``), the set moved between
     solves: a lifted node whose residual is negative (the relaxation not exact) leaves it, a
@@ -378,7 +408,7 @@ def _sides(model: str, task: str, max_iter: int, margin: float, nodes: int) -> d
 
 
 METHODS = {"sides": _sides, "fine-first": solve_fine_first, "lifted": solve_lifted,
-           "slack": solve_slack,
+           "slack": solve_slack, "free-end": solve_free_end,
            "tightened": solve_tightened,
            "fine-tightened": partial(solve_tightened, fine=True)}
 ONLY = {"tightened": "turn-no-countersteer",  # methods for one task only
