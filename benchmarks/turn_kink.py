@@ -66,7 +66,7 @@ TASKS = ("turn", "turn-no-countersteer")
 HERE = Path(__file__).resolve().parent
 NEAR = 1.0  # m: a node this near k with a positive residual joins the lifted set
 TASK_NODES = 250  # the turn's own (5 s, 50 a second)
-FREE_END = 4  # the free-end method's nodes without a side bound (3 did not converge)
+FREE_END = 4  # the free-end method's nodes without a side bound (3: Single-Combi did not converge)
 SLACKS = (0.05, 0.01, 2e-3, 4e-4, 8e-5, 1.6e-5, 3.2e-6, 6.4e-7, 0.0)  # m, the slack method's
 
 
