@@ -222,19 +222,47 @@ def _row(run, problem, weights, found, passes, start) -> dict:
 
 
 def side_passes(problem, free: np.ndarray, beyond: np.ndarray, weights: dict,
-                max_iter: int, slack: float = 0.0):
+                max_iter: int, slack: float = 0.0, free_end: int = 0):
     """nohands' sides loop (``nohands.ocp.sides``) on ``problem`` from ``free`` and the first
-    sides ``beyond``, at most ``max_iter`` iterations a pass: the last attempt (its
-    iterations the passes' sum), the last sides and each pass' record."""
-    from nohands.ocp.attempt import run_once
+    sides ``beyond``, at most ``max_iter`` iterations a pass, each pass relaxed by
+    ``relaxed_once``: the last attempt (its iterations the passes' sum), the last sides and
+    each pass' record."""
     from nohands.ocp.sides import solve_sided
 
-    found = solve_sided(problem, free, weights,
-                        partial(run_once, hessian="exact", limit=max_iter), beyond=beyond,
-                        slack=slack)
+    found = solve_sided(problem, free, weights, relaxed_once(max_iter, slack, free_end),
+                        beyond=beyond)
     last = np.zeros(problem.nodes, dtype=bool)
     last[found.sides["beyond_nodes"]] = True
     return found, last, found.sides["steps"]
+
+
+def relaxed_once(max_iter: int, slack: float = 0.0, free_end: int = 0):
+    """A pass of the sides loop (one exact-Hessian IPOPT run of the posed problem), with the
+    nodes beyond bounded at ``x >= k - slack`` and the last ``free_end`` nodes' side bound
+    dropped (both 0: the loop as ``solve`` runs it)."""
+    from nohands.ocp.attempt import run_once
+
+    if not (slack or free_end):
+        return partial(run_once, hessian="exact", limit=max_iter)
+
+    def solve_once(posed, start, weights, warm):
+        sided, path = posed.nlp, posed.cost.path
+        x_of, _ = _columns(posed)
+        low, high = posed.bounds["x"]
+        lower, upper = sided.lower_bound.copy(), sided.upper_bound.copy()
+        x_low = lower[x_of]
+        x_low[path.beyond] = max(low, path.s + path.r - slack)
+        if free_end:
+            x_low[-free_end:] = low
+            upper[x_of.stop - free_end:x_of.stop] = high
+        lower[x_of] = x_low
+        posed.nlp = posed.bounded_nlp(lower, upper)
+        try:
+            return run_once(posed, start, weights, warm, "exact", max_iter)
+        finally:
+            posed.nlp = sided
+
+    return solve_once
 
 
 def _resampled_sides(times: np.ndarray, trajectory, beyond: np.ndarray) -> np.ndarray:
@@ -339,28 +367,11 @@ def solve_slack(model: str, task: str, max_iter: int, margin: float, nodes: int)
 
 def solve_free_end(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:
     """``sides`` from the path guess with the last ``FREE_END`` nodes' side bound dropped."""
-    from nohands.ocp.attempt import run_once
-    from nohands.ocp.sides import solve_sided
-
     run, problem, weights, free = _setup(model, task, max_iter, nodes)
-    x_of, _ = _columns(problem)
-    end = slice(x_of.stop - FREE_END, x_of.stop)
-
-    def free_end_once(posed, start, w, warm):
-        sided = posed.nlp
-        lower, upper = sided.lower_bound.copy(), sided.upper_bound.copy()
-        lower[end], upper[end] = posed.bounds["x"]
-        posed.nlp = posed.bounded_nlp(lower, upper)
-        try:
-            return run_once(posed, start, w, warm, "exact", max_iter)
-        finally:
-            posed.nlp = sided
-
     began = time.perf_counter()
-    found = solve_sided(problem, free, weights, free_end_once,
-                        beyond=first_sides(problem, free, margin))
-    return {**_row(run, problem, weights, found, found.sides["steps"], began),
-            "free_end": FREE_END}
+    found, _, passes = side_passes(problem, free, first_sides(problem, free, margin), weights,
+                                   max_iter, free_end=FREE_END)
+    return {**_row(run, problem, weights, found, passes, began), "free_end": FREE_END}
 
 
 def solve_lifted(model: str, task: str, max_iter: int, margin: float, nodes: int) -> dict:

@@ -71,13 +71,13 @@ def first_sides(problem, free: np.ndarray, margin: float = MARGIN) -> np.ndarray
 
 
 @contextlib.contextmanager
-def _posed(problem, beyond: np.ndarray, slack: float = 0.0):
-    """``problem`` with each node bounded to its side (a node beyond at ``x >= k - slack``)
-    and the sided residual, inside the block (its own NLP and residual again after it)."""
+def _posed(problem, beyond: np.ndarray):
+    """``problem`` with each node bounded to its side and the sided residual, inside the
+    block (its own NLP and residual again after it)."""
     path, nlp = problem.cost.path, problem.nlp
     k, (x_of, _) = path.s + path.r, path_columns(problem)
     lower, upper = (b.copy() for b in (nlp.lower_bound, nlp.upper_bound))
-    lower[x_of] = np.where(beyond, np.maximum(lower[x_of], k - slack), lower[x_of])
+    lower[x_of] = np.where(beyond, np.maximum(lower[x_of], k), lower[x_of])
     upper[x_of] = np.where(beyond, upper[x_of], np.minimum(upper[x_of], k))
     problem.cost.use_path(SidedTurn(path.s, path.r, beyond))
     problem.nlp = problem.bounded_nlp(lower, upper)
@@ -89,10 +89,8 @@ def _posed(problem, beyond: np.ndarray, slack: float = 0.0):
 
 
 def solve_sided(problem, guess: np.ndarray, weights: dict[str, float], solve_once,
-                warm=None, beyond: np.ndarray | None = None, slack: float = 0.0):
-    """The sides loop from ``guess`` and its sides ``beyond`` (default ``first_sides``), the
-    nodes beyond bounded at ``x >= k - slack`` (a relaxation that benchmarks/turn_kink.py
-    measures; ``solve`` poses 0, the reference's objective):
+                warm=None, beyond: np.ndarray | None = None):
+    """The sides loop from ``guess`` and its sides ``beyond`` (default ``first_sides``):
     ``solve_once(problem, free, weights, warm)`` runs IPOPT once and gives an ``Attempt``.
     The last pass' attempt with the passes' iterations and time summed, its objective the
     reference's own at the point, and ``sides`` its record: each pass' nodes beyond, status,
@@ -106,7 +104,7 @@ def solve_sided(problem, guess: np.ndarray, weights: dict[str, float], solve_onc
         start = free.copy()
         start[x_of] = np.where(beyond, np.maximum(start[x_of], k), np.minimum(start[x_of], k))
         posed = beyond
-        with _posed(problem, posed, slack):
+        with _posed(problem, posed):
             found = solve_once(problem, start, weights, warm)
             sided = problem.objective(found.free, weights)
         free, x, y = found.free, found.free[x_of], found.free[y_of]
