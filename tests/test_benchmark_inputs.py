@@ -94,6 +94,10 @@ def _missing_run(tmp_path: Path) -> Path:
     ("turn_kink.py", ("--results", "{no_keys}"), "a row has no 'model'"),
     ("effort_measures.py", ("--results", "{no_keys}"), "a row has no 'measure'"),
     ("kkt_options.py", ("--results", "{not_objects}"), "a line is not a JSON object"),
+    ("ncs_linear.py", ("--only", "nope"), "--only 'nope' matches none of"),
+    ("ncs_linear.py", ("--bogus",), "unrecognized arguments: --bogus"),
+    ("ncs_linear.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
+    ("ncs_linear.py", ("--results", "{tmp}/rows.md"), "is where its table goes"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
