@@ -353,6 +353,30 @@ def test_solve_sigterm(data_path, tmp_path, when):
         assert record["outcome"]["interrupted"] is True
 
 
+def test_solve_sigterm_while_guessing(data_path, tmp_path):
+    """SIGTERM while a start's guess is simulated (no IPOPT running) stops the solve at the
+    simulation's next step: 130, no traceback, and the attempt reached before is saved."""
+    out = tmp_path / "run"
+    process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "solve", "--model",
+                                "single-pin", "--task", "lane-switch", "--speed", "14",
+                                "--nodes", "150", "--starts", "2", "--out", str(out)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seen = []
+    for line in process.stderr:
+        seen.append(line)
+        if "solving from the simulated guess" in line:
+            process.send_signal(signal.SIGTERM)
+            break
+    stderr = "".join(seen) + process.communicate(timeout=60)[1]
+    assert process.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1].startswith("nohands: interrupted")
+    assert "Traceback" not in stderr
+    record = json.loads((out / "record.json").read_text())
+    assert record["outcome"]["interrupted"] is True
+    assert record["starts"][0]["strategy"] == "path"
+    assert record["starts"][0]["converged"] is True
+
+
 def _hammer(root: str, ids: list[str], results) -> None:
     store = Store(root)
     mine = []

@@ -1,10 +1,15 @@
-"""Interrupt signals: one helper that handles SIGINT and SIGTERM inside a block."""
+"""Interrupt signals: handled inside a block, or asked to stop a solve at its next safe point."""
 from __future__ import annotations
 
 import contextlib
 import signal
+import sys
+import threading
 
-__all__ = ["interrupts_handled"]
+__all__ = ["interrupts_handled", "signal_received", "stops_on_signal"]
+
+_RECEIVED = threading.Event()  # a signal arrived inside the outermost stops_on_signal block
+_DEPTH = [0]  # stops_on_signal blocks open (main thread)
 
 
 @contextlib.contextmanager
@@ -22,3 +27,37 @@ def interrupts_handled(handler):
     finally:
         for signum, old in previous.items():
             signal.signal(signum, old)
+
+
+def signal_received() -> bool:
+    """Whether SIGINT or SIGTERM arrived inside the (last) outermost ``stops_on_signal``
+    block."""
+    return _RECEIVED.is_set()
+
+
+def _request_stop(signum, frame) -> None:
+    if _RECEIVED.is_set():
+        raise KeyboardInterrupt
+    _RECEIVED.set()
+    print("nohands: stopping at the next safe point (interrupt again to stop at once)",
+          file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def stops_on_signal():
+    """Inside the block (main thread) the first SIGINT or SIGTERM raises nothing: it sets
+    ``signal_received()``, which IPOPT's callback, a guess' simulation and the start loops
+    check, so a solve stops at its next safe point with what it reached (docs/tasks.md,
+    "Run folders"); a second one raises KeyboardInterrupt. The outermost block starts
+    with no signal received."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if _DEPTH[0] == 0:
+        _RECEIVED.clear()
+    _DEPTH[0] += 1
+    try:
+        with interrupts_handled(_request_stop):
+            yield
+    finally:
+        _DEPTH[0] -= 1

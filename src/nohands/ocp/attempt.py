@@ -5,19 +5,19 @@ An attempt starts from a free vector with given objective weights and a Hessian 
 warm-started from an earlier attempt it reuses that one's multipliers and starts with a
 small barrier parameter, so it stays near that optimum. An exact-Hessian attempt with the
 reference's turn residual is the sides loop of such runs (``nohands.ocp.sides``). Ctrl-C
-(SIGINT) and SIGTERM ask IPOPT to stop at the next iteration; the attempt then says ``interrupted``.
+(SIGINT) and SIGTERM ask IPOPT to stop at the next iteration (``nohands.interrupts``); the
+attempt then says ``interrupted``.
 See docs/tasks.md ("Backends").
 """
 from __future__ import annotations
 
-import contextlib
 import time
 from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 
 import numpy as np
 
-from nohands.interrupts import interrupts_handled
+from nohands.interrupts import stops_on_signal
 from nohands.ocp.sides import SIDES_MAX_ITER, applies, solve_sided
 
 __all__ = ["CONVERGED", "Attempt", "run_ipopt", "run_once", "with_metrics"]
@@ -74,17 +74,6 @@ class Attempt:
         return data
 
 
-@contextlib.contextmanager
-def _interruptible(problem):
-    """SIGINT and SIGTERM ask IPOPT to stop at the next iteration instead of killing the
-    process (only where signal handlers can be set: the main thread)."""
-    def request_stop(signum, frame):
-        problem.stop_requested = True
-
-    with interrupts_handled(request_stop):
-        yield
-
-
 def _iteration_limit(problem, hessian: str, warm: bool) -> int:
     """nohands' limit for this attempt, unless the user gave IPOPT's ``max_iter`` (it wins)."""
     user = dict(problem.solver.options)
@@ -125,7 +114,7 @@ def run_once(problem, guess: np.ndarray, weights: dict[str, float], warm: Attemp
         if key in ("mu_init", "warm_start_init_point", "obj_scaling_factor"):
             nlp.add_option(key, value)
     start = time.perf_counter()
-    with _interruptible(problem), problem.weighted(weights):
+    with stops_on_signal(), problem.weighted(weights):
         if warm is not None:
             lagrange, lower, upper = warm.multipliers
             free, info = nlp.solve(guess, lagrange=lagrange, zl=lower, zu=upper)

@@ -240,8 +240,11 @@ def _simulated(problem, simulator) -> tuple[np.ndarray, np.ndarray]:
                for name, values in problem.known.items()}
     roll_limit = problem.bounds.get("roll", (-np.pi / 4, np.pi / 4))[1]
     control = _path_follower(problem, speed, np.concatenate([q, u]))
+    roll = names.index("roll")
     motion = simulator.simulate(start, problem.task.duration, nodes, signals=signals,
-                                stop=lambda x: abs(x[names.index("roll")]) - roll_limit,
+                                # ends where it falls, or at its next step once asked to stop
+                                stop=lambda x: 1.0 if problem.stop_requested else
+                                abs(x[roll]) - roll_limit,
                                 feedback=control, rtol=GUESS_RTOL, atol=GUESS_RTOL * 1e-2)
     states = motion.states
     if len(states) < nodes:  # fell: hold the last state, keep rolling along the heading

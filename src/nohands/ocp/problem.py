@@ -33,6 +33,7 @@ from nohands.analysis.configuration import Constraints
 from nohands.config import SolverSpec, TaskSpec
 from nohands.data import cache_dir
 from nohands.errors import InputError
+from nohands.interrupts import signal_received
 from nohands.model.build import TIME
 from nohands.ocp.conventions import (
     CONVENTIONS,
@@ -188,6 +189,16 @@ class CollocationProblem:
         order = [str(s) for s in nlp.collocator.unknown_input_trajectories]
         self._input_order = [self.input_names.index(_name_of(model.inputs, s)) for s in order]
         return nlp
+
+    @property
+    def stop_requested(self) -> bool:
+        """Whether this problem's solves are to stop: asked of it (a nested solve was
+        stopped), or a signal arrived during the solve (``nohands.interrupts``)."""
+        return self._stop_requested or signal_received()
+
+    @stop_requested.setter
+    def stop_requested(self, value: bool) -> None:
+        self._stop_requested = bool(value)
 
     def _intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, *args) -> bool:
         """IPOPT's per-iteration callback: report, count, and stop when asked to."""

@@ -20,6 +20,7 @@ import numpy as np
 
 from nohands import PINNED_ENV
 from nohands.errors import InputError
+from nohands.interrupts import stops_on_signal
 from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.coarse import REFINEMENT, CoarseOptimum, coarse_levels, coarse_optimum
@@ -85,11 +86,12 @@ class _Run:
 
     def solve(self) -> Solution:
         self._build()
-        attempts = self._solve_starts()
-        best, calibration = best_attempt(attempts), None
-        if self.spec.objective.target_rms is not None and not cut_short(attempts):
-            best, attempts, calibration = self._calibrated(best, attempts)
-        return self._solution(best, attempts, calibration)
+        with stops_on_signal():  # a signal from here on stops at the next safe point
+            attempts = self._solve_starts()
+            best, calibration = best_attempt(attempts), None
+            if self.spec.objective.target_rms is not None and not cut_short(attempts):
+                best, attempts, calibration = self._calibrated(best, attempts)
+            return self._solution(best, attempts, calibration)
 
     def _build(self) -> None:
         from nohands.model import build_model
@@ -373,7 +375,8 @@ class _Run:
             status=best.status, status_message=best.status_message,
             converged=best.converged, objective=best.objective, iterations=best.iterations,
             hessian=best.hessian,
-            interrupted=cut_short([*attempts, *(calibration.history if calibration else ())]),
+            interrupted=cut_short([*attempts, *(calibration.history if calibration else ())])
+            or self.problem.stop_requested,
             tracking_weight=best.weights["tracking"], weights=dict(best.weights),
             target_rms=target,
             calibrated=None if target is None else bool(
@@ -446,7 +449,7 @@ def _nested_optimum(spec: RunSpec, reporter: Reporter, fallback: bool = True
                "energy_J": best.metrics.get("energy_J"), "rms_m": best.metrics.get("rms_m"),
                "lifted_from": (best.lifted_from or {}).get("model"), "fallback": fallback}
     return NestedOptimum.of(problem, best.free, model=spec.model.name, summary=summary,
-                            interrupted=cut_short(attempts))
+                            interrupted=cut_short(attempts) or problem.stop_requested)
 
 
 def _compile_note(model, solver) -> str:
