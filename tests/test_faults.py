@@ -16,9 +16,9 @@ import nohands.ocp
 from nohands import cli
 from nohands.analysis.seatfit import read_markers
 from nohands.cli import main
-from nohands.config import SolverSpec
+from nohands.config import ModelSpec, SolverSpec, parse_model
 from nohands.errors import InputError
-from nohands.ocp.attempt import EXACT_MAX_ITER, SPLIT_MAX_ITER, _iteration_limit
+from nohands.ocp.attempt import EXACT_MAX_ITER, LEGS_MAX_ITER, SPLIT_MAX_ITER, _iteration_limit
 from nohands.ocp.paths import ReferenceTurn, Turn
 from nohands.ocp.sides import SIDES_MAX_ITER
 from nohands.ocp.solution import Solution
@@ -386,11 +386,16 @@ def test_the_corpus_is_large():
 def test_user_max_iter_wins_over_the_attempt_limits():
     def problem(options):
         return SimpleNamespace(solver=SolverSpec(max_iter=3000, options=options), splits=splits,
-                               cost=SimpleNamespace(path=path))
+                               cost=SimpleNamespace(path=path),
+                               model=SimpleNamespace(spec=ModelSpec(rider=rider)))
 
-    splits, path = (), Turn()
+    splits, path, rider = (), Turn(), None
     assert _iteration_limit(problem((("max_iter", 2),)), "exact", False) == 2
     assert _iteration_limit(problem((("max_iter", 5000),)), "limited-memory", True) == 5000
+    assert _iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
+    rider = parse_model("double-combi,legs=pedalling")  # the legs' exact solves too
+    assert _iteration_limit(problem(()), "exact", False) == LEGS_MAX_ITER
+    rider = parse_model("double-combi")
     assert _iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
     splits = (("positive_power_seat_torque", "negative_power_seat_torque", "seat_torque",
                "seat_lean_rate"),)  # the work measure's exact solves may take longer

@@ -10,6 +10,7 @@ from nohands.studies.reproduce import (
     DURATIONS,
     EXTRA_MODELS,
     MODELS,
+    SPEEDS,
     SPRINGS,
     SPRUNG_LANE_SWITCH,
     TABLE_3_1,
@@ -67,23 +68,14 @@ def test_lane_table_side_by_side(tmp_path):
     assert "not in the thesis" in extra[0] and all(v == "" for v in extra[1:])
     assert "not in the thesis" in markdown
     assert EXTRA_MODELS["double-combi,legs=pedalling"] not in body  # not studied: no row
-    assert "Not run" not in markdown
 
 
-def test_a_cell_not_run_says_so(tmp_path):
-    """The pedalling legs' 8 km/h cell is not run (NOT_RUN): the study leaves it out, the
-    table says 'not run' there and why below it."""
+def test_the_legs_row_has_every_speed():
+    """The pedalling legs' row is studied at every speed of the table, 8 km/h included
+    (docs/models.md, "Pedalling legs")."""
     legs = "double-combi,legs=pedalling"
     study = _studies("table-3.1", "default", 1, None)
-    speeds = sorted(c["speed"] for c in study.cases if c["model"] == legs)
-    assert speeds == [10.0, 12.0, 14.0, 16.0, 19.5]
-    rows = {(legs, "lane-switch", 14.0, 0.0): fake_row({"energy_J": 50.0})}
-    _lane_table(rows, tmp_path, "table-3.1")
-    table = list(csv.reader((tmp_path / "table.csv").open()))
-    header, body = table[0], {r[0]: r for r in table[1:]}
-    row = body[EXTRA_MODELS[legs]]
-    assert row[header.index("8 km/h")] == "not run" and row[header.index("14 km/h")] == "50.0"
-    assert "Not run: double-combi, pedalling legs" in (tmp_path / "table.md").read_text()
+    assert sorted(c["speed"] for c in study.cases if c["model"] == legs) == sorted(SPEEDS)
 
 
 def test_extra_rows_by_profile():

@@ -228,6 +228,11 @@ class WeldNeck(RiderJointMixin):
 
 
 # --- legs on the pedals (``legs = pedalling``) -----------------------------------------------
+# A pedalling knee stays bent (25-35 deg at the bottom of a stroke on a fitted bicycle); a
+# straight leg is where its foot-on-pedal constraints turn singular.
+KNEE_LEAST = math.radians(20.0)
+
+
 def _hip_dofs(side: str) -> tuple[Dof, ...]:
     """Flexion, adduction and endorotation of a spherical hip, each actuated."""
     where = f"the {side} thigh relative to the lower torso"
@@ -248,9 +253,9 @@ def _hip_dofs(side: str) -> tuple[Dof, ...]:
 
 
 def _knee_dofs(side: str) -> tuple[Dof, ...]:
-    """The knee's flexion, actuated."""
+    """The knee's flexion, actuated; at least ``KNEE_LEAST`` (docs/models.md)."""
     return (Dof(f"{side}_knee", "rad", f"Flexion of the {side} knee (shank relative to the "
-                "thigh).", 0.0, math.radians(160.0), dependent=True, actuated=True,
+                "thigh).", KNEE_LEAST, math.radians(160.0), dependent=True, actuated=True,
                 input=f"{side}_knee_torque", guess=1.4,
                 input_description=f"Muscle torque flexing the {side} knee."),)
 

@@ -28,6 +28,8 @@ EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way 
 # ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
 SPLIT_MAX_ITER = 600  # the same with the work measure's power splits, which need more
 # (Single-Pin lane switch 14 km/h, 396 nodes: 137 iterations at w_t 100, 253 at w_t 10)
+LEGS_MAX_ITER = 300  # the same with pedalling legs (the 8 km/h lane switch: 221 iterations
+# on its 350-node coarse grid, 256 on its 700 nodes; docs/models.md, "Pedalling legs")
 WARM_MAX_ITER = 500  # limited-memory, warm-started: beyond, the weight is out of reach
 # (Single-Pin at 19.5 km/h: 3000 iterations, 546 s, at w_t = 1e5, failed)
 HEADLINE = ("energy_J", "avg_torque_Nm", "rms_m", "rms_geometric_m")
@@ -74,6 +76,12 @@ class Attempt:
         return data
 
 
+def _pedalling(problem) -> bool:
+    """Whether ``problem``'s rider has pedalling legs."""
+    rider = problem.model.spec.rider
+    return rider is not None and rider.legs == "pedalling"
+
+
 def _iteration_limit(problem, hessian: str, warm: bool) -> int:
     """nohands' limit for this attempt, unless the user gave IPOPT's ``max_iter`` (it wins)."""
     user = dict(problem.solver.options)
@@ -81,7 +89,8 @@ def _iteration_limit(problem, hessian: str, warm: bool) -> int:
         return int(user["max_iter"])
     if hessian == "exact":
         return min(problem.solver.max_iter, SIDES_MAX_ITER if applies(problem) else
-                   SPLIT_MAX_ITER if problem.splits else EXACT_MAX_ITER)
+                   SPLIT_MAX_ITER if problem.splits else
+                   LEGS_MAX_ITER if _pedalling(problem) else EXACT_MAX_ITER)
     return min(problem.solver.max_iter, WARM_MAX_ITER if warm else problem.solver.max_iter)
 
 

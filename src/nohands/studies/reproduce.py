@@ -7,12 +7,11 @@ minima). Targets: ``table-3.1`` (energy, double lane switch), ``table-c.1`` (ave
 same runs), ``table-3.2`` (90 deg turn with and without counter-steering), ``crosswind``,
 ``sprung-lane-switch``, ``sprung-crosswind``, ``stability``, and ``all``. Tables 3.1 and C.1
 also carry rows for models beyond the thesis (``EXTRA_MODELS``, labelled as such, no thesis
-value; a row that one profile only has, ``EXTRA_PROFILES``; cells left out, ``NOT_RUN``).
+value; a row that one profile only has, ``EXTRA_PROFILES``).
 """
 from __future__ import annotations
 
 import csv
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,10 +33,6 @@ EXTRA_MODELS = {  # lane-switch rows beyond the thesis: model -> label in the ta
 }
 EXTRA_PROFILES = {  # extra rows that one profile only has: thesis-2025 has no pedalling legs
     "double-combi,legs=pedalling": "default",
-}
-NOT_RUN = {  # (model, speed [km/h]) -> why the table shows 'not run' there
-    ("double-combi,legs=pedalling", 8.0): "no start converges on it, and its failing solves "
-    "take over half an hour (docs/models.md, 'Pedalling legs')",
 }
 TABLE_3_1 = {  # energy [J], thesis Table 3.1
     "single-pin": (11.75, 8.46, 7.40, 6.16, 7.37, 13.85),
@@ -83,11 +78,9 @@ def _studies(target: str, profile: str, starts: int, store: Path):
     unit = {"speed_unit": "km/h"}  # the thesis' speeds; the stores' case ids stay as they were
     lane = [{"when": {"speed": v}, "duration": d} for v, d in DURATIONS.items()]
     if target in ("table-3.1", "table-c.1"):
-        study = make_study("lane-switch", {"model": [*MODELS, *_extra_models(profile)],
-                                           "speed": list(SPEEDS)},
-                           {**common, "task": "lane-switch", "rms": 0.10}, lane, store, **unit)
-        return replace(study, cases=[case for case in study.cases
-                                     if (case["model"], case["speed"]) not in NOT_RUN])
+        return make_study("lane-switch", {"model": [*MODELS, *_extra_models(profile)],
+                                          "speed": list(SPEEDS)},
+                          {**common, "task": "lane-switch", "rms": 0.10}, lane, store, **unit)
     if target == "table-3.2":
         return make_study("turn", {"model": list(TABLE_3_2), "task": list(TASKS_3_2)},
                           {**common, "tracking_weight": 1000.0}, None, store, **unit)
@@ -267,8 +260,7 @@ def _lane_table(rows, folder, target):
         cells, ours_line = [EXTRA_MODELS.get(model, model)], []
         for v, theirs in zip(SPEEDS, thesis.get(model, (None,) * len(SPEEDS)), strict=True):
             ours = _value(rows.get((model, "lane-switch", v, 0.0)), key)
-            cells += ["not run" if (model, v) in NOT_RUN else ours, theirs,
-                      _relative(ours, theirs)]
+            cells += [ours, theirs, _relative(ours, theirs)]
             ours_line.append(ours)
         cells.append(" ".join(f"{v:g}" for v, ours in zip(SPEEDS, ours_line, strict=True)
                               if isinstance(ours, _Missed)))
@@ -279,9 +271,7 @@ def _lane_table(rows, folder, target):
     files = _write(folder, f"{title} [{unit}], double lane switch, RMS 0.10 m", header,
                    table, "Ours (converged cases only), the thesis' value and the relative "
                    f"difference. Durations as in the thesis. {MISSED_NOTE} Rows marked 'not "
-                   "in the thesis' are models the thesis did not solve (no thesis value)."
-                   + "".join(f" Not run: {EXTRA_MODELS.get(m, m)} at {v:g} km/h: {why}."
-                             for (m, v), why in NOT_RUN.items() if m in models))
+                   "in the thesis' are models the thesis did not solve (no thesis value).")
     files.append(_lane_figure(curves, thesis, key, unit, folder / "figure.png"))
     return files
 
