@@ -3,27 +3,16 @@ a real zero of the steer's transfer function forces a rest-to-rest heading chang
 both ways; without one the steer keeps its sign."""
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import benchmark_script
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 NAMES = ["steer", "other_rate"]
 
 
 @pytest.fixture(scope="module")
 def ncs_linear():
-    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling script_io
-    try:
-        spec = importlib.util.spec_from_file_location("ncs_linear", BENCHMARKS / "ncs_linear.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
+    return benchmark_script("ncs_linear")
 
 
 def _system(b1: float, b0: float):

@@ -326,28 +326,33 @@ def test_rerun_waits_for_a_live_claim(tmp_path):
     assert time.time() - start >= 2.0
 
 
-@pytest.mark.parametrize("when", ["iterating", "building"])
-def test_solve_sigterm(data_path, tmp_path, when):
-    """SIGTERM stops ``nohands solve`` like Ctrl-C: 130 and one line; once IPOPT iterates,
-    the run reached so far is saved (the no-counter-steer turn: infeasible under default,
-    docs/tasks.md, so IPOPT is still iterating at iteration 10)."""
-    out = tmp_path / "run"
-    process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "solve", "--model",
-                                "single-pin", "--task", "turn-no-countersteer", "--nodes",
-                                "150",
-                                "--max-iter", "3000", "--out", str(out)],
+def _solve_stopped(args: tuple[str, ...], when) -> None:
+    """``nohands solve ARGS`` sent SIGTERM at the first progress line ``when`` accepts: it
+    exits 130 with "interrupted" as its last line and no traceback."""
+    process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "solve", *args],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     seen = []
     for line in process.stderr:
         seen.append(line)
-        if (when == "iterating" and "iter   10" in line) or (
-                when == "building" and line.startswith("model ")):
+        if when(line):
             process.send_signal(signal.SIGTERM)
             break
     stderr = "".join(seen) + process.communicate(timeout=60)[1]
     assert process.returncode == 130, stderr
     assert stderr.strip().splitlines()[-1].startswith("nohands: interrupted")
     assert "Traceback" not in stderr
+
+
+@pytest.mark.parametrize("when", ["iterating", "building"])
+def test_solve_sigterm(data_path, tmp_path, when):
+    """SIGTERM stops ``nohands solve`` like Ctrl-C: 130 and one line; once IPOPT iterates,
+    the run reached so far is saved (the no-counter-steer turn: infeasible under default,
+    docs/tasks.md, so IPOPT is still iterating at iteration 10)."""
+    out = tmp_path / "run"
+    _solve_stopped(("--model", "single-pin", "--task", "turn-no-countersteer", "--nodes",
+                    "150", "--max-iter", "3000", "--out", str(out)),
+                   lambda line: (when == "iterating" and "iter   10" in line) or (
+                       when == "building" and line.startswith("model ")))
     if when == "iterating":
         record = json.loads((out / "record.json").read_text())
         assert record["outcome"]["interrupted"] is True
@@ -357,20 +362,9 @@ def test_solve_sigterm_while_guessing(data_path, tmp_path):
     """SIGTERM while a start's guess is simulated (no IPOPT running) stops the solve at the
     simulation's next step: 130, no traceback, and the attempt reached before is saved."""
     out = tmp_path / "run"
-    process = subprocess.Popen([sys.executable, "-m", "nohands.cli", "solve", "--model",
-                                "single-pin", "--task", "lane-switch", "--speed", "14",
-                                "--nodes", "150", "--starts", "2", "--out", str(out)],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    seen = []
-    for line in process.stderr:
-        seen.append(line)
-        if "solving from the simulated guess" in line:
-            process.send_signal(signal.SIGTERM)
-            break
-    stderr = "".join(seen) + process.communicate(timeout=60)[1]
-    assert process.returncode == 130, stderr
-    assert stderr.strip().splitlines()[-1].startswith("nohands: interrupted")
-    assert "Traceback" not in stderr
+    _solve_stopped(("--model", "single-pin", "--task", "lane-switch", "--speed", "14",
+                    "--nodes", "150", "--starts", "2", "--out", str(out)),
+                   lambda line: "solving from the simulated guess" in line)
     record = json.loads((out / "record.json").read_text())
     assert record["outcome"]["interrupted"] is True
     assert record["starts"][0]["strategy"] == "path"

@@ -2,29 +2,17 @@
 lifted NLP's value at the least sigma is the reference's, and its derivatives are its own."""
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from conftest import BENCHMARKS, benchmark_script
 
 from nohands.ocp.paths import ReferenceTurn
-
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def turn_kink():
-    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling script_io
-    try:
-        spec = importlib.util.spec_from_file_location("turn_kink", BENCHMARKS / "turn_kink.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
+    return benchmark_script("turn_kink")
 
 
 def test_arc_lift_is_the_arc_and_its_derivatives(turn_kink):
