@@ -33,7 +33,9 @@ def read_rows(script: str, results: Path) -> list[dict]:
 def table_beside(script: str, results: Path) -> Path:
     """The Markdown table's file for the rows in ``results``: beside it, ``.md`` for its
     suffix (exit with one line if that is ``results`` itself: the table would replace the
-    rows)."""
+    rows, or if ``results`` is a folder)."""
+    if results.is_dir():
+        fail(script, f"--results {results} is a folder; name a .jsonl file")
     page = results.with_suffix(".md")
     if page == results:
         fail(script, f"--results {results} is where its table goes; name it .jsonl")

@@ -98,6 +98,9 @@ def _missing_run(tmp_path: Path) -> Path:
     ("ncs_linear.py", ("--bogus",), "unrecognized arguments: --bogus"),
     ("ncs_linear.py", ("--results", "{tmp}/no/such/folder/rows.jsonl"), "cannot write"),
     ("ncs_linear.py", ("--results", "{tmp}/rows.md"), "is where its table goes"),
+    ("ncs_linear.py", ("--results", "{tmp}"), "is a folder; name a .jsonl file"),
+    ("turn_kink.py", ("--results", "{tmp}"), "Is a directory"),
+    ("plain_matrix.py", ("--results", "{tmp}"), "Is a directory"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
