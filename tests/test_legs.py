@@ -15,11 +15,13 @@ from nohands.config import ModelSpec, RiderSpec, parse_model
 from nohands.errors import InputError
 from nohands.model import build_model
 from nohands.model.assembly import assemble
+from nohands.model.joints import HIP_FLEXION, HIP_ROTATION, KNEE_LEAST
 from nohands.model.linsolve import block_cramer, blocks
 from nohands.model.values import named_values
 from nohands.parameters import CRANK_LENGTH, GEAR_RATIO, combine, load_parameters
 
 PEDALLING = "double-combi,legs=pedalling"
+BOTH = "seat=pin,torso=spherical,legs=pedalling"  # the largest model: validated as well
 LEG_DOFS = ("left_hip_flexion", "left_hip_adduction", "left_hip_rotation", "left_knee",
             "right_hip_flexion", "right_hip_adduction", "right_hip_rotation", "right_knee")
 
@@ -86,11 +88,12 @@ def test_descriptions(assembled):
                 assert part.descriptions.get(symbol), (part, symbol)
 
 
-def test_mass_budget(assembled, parameters):
+@pytest.mark.parametrize("name", [PEDALLING, BOTH])
+def test_mass_budget(data_path, parameters, name):
     """The bodies weigh the bicycle alone plus the whole rider (83.5 kg): the legs' 34.67 kg
     left the rear frame, whose mass is the bicycle's own mB."""
-    system, parts = assembled
-    values = named_values(parameters, parse_model(PEDALLING))
+    system, parts = assemble(ModelSpec(rider=parse_model(name)))
+    values = named_values(parameters, parse_model(name))
     masses = {body.name: float(sm.sympify(body.mass).xreplace(
         {s: values[s.name] for s in sm.sympify(body.mass).free_symbols}))
         for body in system.bodies if body is not parts.bicycle.ground.body}
@@ -149,8 +152,9 @@ def _feet_holder(assembled, parameters):
 
 def test_feet_on_the_pedals_around_a_crank_turn(assembled, parameters):
     """The constraints hold the feet on the pedals at every crank angle with a bent knee
-    (41 to 122 deg) and the hips in the leg's plane; the pedals are half a turn apart, so
-    the right leg at crank angle a is the left leg at a + 180 deg."""
+    (41 to 122 deg) and the hips in the leg's plane, inside the hip's range of motion; the
+    pedals are half a turn apart, so the right leg at crank angle a is the left leg at a +
+    180 deg."""
     hol, jac, dep, names = _feet_holder(assembled, parameters)
     q = np.zeros(len(names))
     q[names.index("pitch")] = parameters.benchmark["lam"]
@@ -168,6 +172,10 @@ def test_feet_on_the_pedals_around_a_crank_turn(assembled, parameters):
         assert np.linalg.cond(np.asarray(jac(q), float)) < 200
         knees.append((q[names.index("left_knee")], q[names.index("right_knee")]))
         assert abs(q[names.index("left_hip_rotation")]) < 1e-12
+        for side in ("left", "right"):
+            for key, (lo, hi) in (("hip_flexion", HIP_FLEXION), ("hip_rotation", HIP_ROTATION),
+                                  ("knee", (KNEE_LEAST, np.inf))):
+                assert lo < q[names.index(f"{side}_{key}")] < hi
     knees = np.degrees(knees)
     assert knees.min() == pytest.approx(40.8, abs=0.1)
     assert knees.max() == pytest.approx(121.9, abs=0.1)
@@ -191,30 +199,36 @@ def _free_values(model, parameters):
 
 
 def _perturbed_start(model, values, lam: float) -> dict[str, float]:
-    """Upright rolling at 6 m/s with the seat lean, torso lean and left hip adduction moved
-    and rates given, the dependent coordinates (CombiJoint slide, the legs' other rotations)
-    solved again (the simulator sets the dependent speeds)."""
+    """Upright rolling at 6 m/s with the seat lean, torso lean (and a spherical torso's
+    flexion and twist) and left hip adduction moved and rates given, the dependent
+    coordinates (CombiJoint slide, the legs' other rotations) solved again (the simulator
+    sets the dependent speeds)."""
     constraints = Constraints(model, values)
     q, u = constraints.upright(6.0, lam)
     names = list(model.coordinates)
-    for name, value in (("seat_lean", 0.0125), ("torso_lean", -0.025),
-                        ("left_hip_adduction", 0.02)):
-        q[names.index(name)] = value
+    moved = {"seat_lean": 0.0125, "torso_lean": -0.025, "torso_flexion": 0.05,
+             "torso_twist": 0.075, "left_hip_adduction": 0.02}
+    for name, value in moved.items():
+        if name in names:
+            q[names.index(name)] = value
     q = constraints.solve_dependent(q)
     start = dict(zip(model.coordinates, q, strict=True)) | dict(zip(model.speeds, u,
                                                                     strict=True))
-    start.update(roll_rate=0.025, steer_rate=-0.05, seat_lean_rate=0.075,
-                 torso_lean_rate=0.125, left_hip_adduction_rate=0.1,
-                 right_hip_adduction_rate=-0.05)
+    rates = {"roll_rate": 0.025, "steer_rate": -0.05, "seat_lean_rate": 0.075,
+             "torso_lean_rate": 0.125, "torso_flexion_rate": -0.05, "torso_twist_rate": 0.1,
+             "left_hip_adduction_rate": 0.1, "right_hip_adduction_rate": -0.05}
+    start.update({name: rate for name, rate in rates.items() if name in start})
     return start
 
 
 @pytest.mark.slow
-def test_free_motion_conserves_energy(pedalling, parameters):
+@pytest.mark.parametrize("name, constraints", [(PEDALLING, 8), (BOTH, 7)])
+def test_free_motion_conserves_energy(models, parameters, name, constraints):
     """Free, undamped, unforced motion for 5 s from a perturbed upright start at 6 m/s (the
-    cranks turn 5.1 times): the total energy drifts by less than 1e-6 relative and the eight
-    holonomic constraints (pitch, the CombiJoint, three per foot) hold to 1e-9."""
-    model = pedalling
+    cranks turn 5.1 times): the total energy drifts by less than 1e-6 relative and the
+    holonomic constraints (pitch, a CombiJoint's, three per foot) hold to 1e-9."""
+    model = models(name)
+    assert len(model.holonomic) == constraints
     values = _free_values(model, parameters)
     start = _perturbed_start(model, values, parameters.benchmark["lam"])
     motion = Simulator(model, values).simulate(start, 5.0, 101, method="DOP853",
@@ -233,37 +247,36 @@ def test_free_motion_conserves_energy(pedalling, parameters):
     assert drift < 1e-6 and constraint < 1e-9
 
 
-@pytest.fixture(scope="module")
-def linearization(pedalling, parameters):
-    """Upright linearisation of the pedalling model (lambdifying its equations takes
-    minutes)."""
-    return Linearization(pedalling, pedalling.values(parameters), parameters.benchmark["lam"])
-
-
 def _weave(values: np.ndarray) -> complex:
     """The oscillatory eigenvalue with the largest imaginary part below 10 rad/s."""
     return max((v for v in values if 1e-6 < v.imag < 10), key=lambda v: v.imag)
 
 
-# (speed, weave eigenvalue with pedalling legs, the lumped double-combi's), measured
-WEAVE = ((14 / 3.6, 1.958 + 2.603j, 1.792 + 2.499j), (18 / 3.6, 0.794 + 3.467j, 0.538 + 3.216j))
+# (model, its lumped-legs counterpart, eigenvalues, speed, the weave eigenvalue with pedalling
+# legs, the lumped model's), measured
+WEAVE = ((PEDALLING, "double-combi", 14, 14 / 3.6, 1.958 + 2.603j, 1.792 + 2.499j),
+         (PEDALLING, "double-combi", 14, 18 / 3.6, 0.794 + 3.467j, 0.538 + 3.216j),
+         (BOTH, "seat=pin,torso=spherical", 18, 14 / 3.6, 1.673 + 2.310j, 1.558 + 2.297j),
+         (BOTH, "seat=pin,torso=spherical", 18, 18 / 3.6, 0.512 + 2.950j, 0.318 + 2.805j))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed, weave, lumped", WEAVE)
-def test_upright_eigenvalues(linearization, models, parameters, speed, weave, lumped):
+@pytest.mark.parametrize("name, lumped_name, size, speed, weave, lumped", WEAVE)
+def test_upright_eigenvalues(models, parameters, name, lumped_name, size, speed, weave,
+                             lumped):
     """Frozen-crank linearisation about upright rolling (crank angle 0): the legs add their
     free swings (the hips' adductions) to the lumped model's states and the crank angle (the
     rear wheel's) no longer decouples; the weave stays within 0.4 1/s of the lumped model's
     (the legs' mass moves with the cranks instead of the rear frame)."""
+    lam = parameters.benchmark["lam"]
+    linearization = Linearization(models(name), models(name).values(parameters), lam)
     values = linearization.eigenvalues(speed)
-    assert len(values) == 14 and np.all(np.isfinite(values))
+    assert len(values) == size and np.all(np.isfinite(values))
     assert {"left_hip_adduction", "right_hip_adduction", "rear_wheel"} <= set(
         linearization.states)
     assert _weave(values) == pytest.approx(weave, abs=2e-3)
-    model = models("double-combi")
-    lumped_values = Linearization(model, model.values(parameters),
-                                  parameters.benchmark["lam"]).eigenvalues(speed)
+    model = models(lumped_name)
+    lumped_values = Linearization(model, model.values(parameters), lam).eigenvalues(speed)
     assert _weave(lumped_values) == pytest.approx(lumped, abs=2e-3)
     assert abs(_weave(values) - _weave(lumped_values)) < 0.4
     assert np.max(values.real) > 0  # the unheld upper body and knees fall (k = 0)

@@ -231,6 +231,13 @@ class WeldNeck(RiderJointMixin):
 # A pedalling knee stays bent (25-35 deg at the bottom of a stroke on a fitted bicycle); a
 # straight leg is where its foot-on-pedal constraints turn singular.
 KNEE_LEAST = math.radians(20.0)
+# The hip's range of motion, the bounds of its rotations (docs/models.md): flexion 120 deg,
+# extension 15, abduction 45, adduction 30 (Wilson 2014, Am Fam Physician 89(1):27-34); with
+# the hip flexed, as on a saddle, endorotation 37.9 deg and exorotation 40.6 (Kouyoumdjian et
+# al. 2012, seated: 37.9 of 78.5 deg internal).
+HIP_FLEXION = (-math.radians(15.0), math.radians(120.0))
+HIP_ADDUCTION = (-math.radians(45.0), math.radians(30.0))
+HIP_ROTATION = (-math.radians(40.6), math.radians(37.9))
 
 
 def _hip_dofs(side: str) -> tuple[Dof, ...]:
@@ -238,15 +245,14 @@ def _hip_dofs(side: str) -> tuple[Dof, ...]:
     where = f"the {side} thigh relative to the lower torso"
     return (
         Dof(f"{side}_hip_flexion", "rad", f"Flexion (forward swing) of {where}.",
-            -math.radians(60.0), math.radians(150.0), dependent=True, actuated=True,
+            *HIP_FLEXION, dependent=True, actuated=True,
             input=f"{side}_hip_flexion_torque", tag="_flexion", guess=0.8,
             input_description=f"Muscle torque flexing the {side} hip."),
         Dof(f"{side}_hip_adduction", "rad", f"Adduction (knee inward) of {where}.",
-            -math.radians(45.0), math.radians(45.0), actuated=True,
-            input=f"{side}_hip_adduction_torque", tag="_adduction",
+            *HIP_ADDUCTION, actuated=True, input=f"{side}_hip_adduction_torque", tag="_adduction",
             input_description=f"Muscle torque adducting the {side} hip."),
         Dof(f"{side}_hip_rotation", "rad", f"Endorotation of {where} about its long axis.",
-            -math.radians(60.0), math.radians(60.0), dependent=True, actuated=True,
+            *HIP_ROTATION, dependent=True, actuated=True,
             input=f"{side}_hip_rotation_torque", tag="_rotation",
             input_description=f"Muscle torque endorotating the {side} hip."),
     )
