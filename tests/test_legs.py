@@ -225,7 +225,7 @@ def _perturbed_start(model, values, lam: float) -> dict[str, float]:
 @pytest.mark.parametrize("name, constraints", [(PEDALLING, 8), (BOTH, 7)])
 def test_free_motion_conserves_energy(models, parameters, name, constraints):
     """Free, undamped, unforced motion for 5 s from a perturbed upright start at 6 m/s (the
-    cranks turn 5.1 times): the total energy drifts by less than 1e-6 relative and the
+    cranks turn about 5 times): the total energy drifts by less than 1e-6 relative and the
     holonomic constraints (pitch, a CombiJoint's, three per foot) hold to 1e-9."""
     model = models(name)
     assert len(model.holonomic) == constraints
