@@ -35,8 +35,8 @@ def main() -> None:
         from nohands.model import build, build_model
         from nohands.ocp.exact import interval_functions
 
-        shipped = {path.name.split(".")[0] for path in build.SHIPPED.glob("*.pkl.xz")}
-        build._shipped = lambda key: None  # derive every model, shipped or not
+        shipped = {path.name.removesuffix(".pkl.xz") for path in build.SHIPPED.glob("*.pkl.xz")}
+        build.SHIPPED = Path(tmp) / "none"  # derive every model, shipped or not
         rows = []
         specs = [(name, name, False) for name in MODELS]
         specs.append((f"{WIND} + crosswind force", WIND, True))
