@@ -8,6 +8,7 @@ both), and the largest with the crosswind task's lateral force at the saddle.
 """
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import subprocess
@@ -15,8 +16,11 @@ import sys
 import tempfile
 import time
 from datetime import date
+from functools import partial
 from importlib.metadata import version
 from pathlib import Path
+
+from script_io import fail
 
 MODELS = ("single-pin", "single-combi", "single-torso", "double-pin", "double-combi",
           "triple-pin", "triple-combi", "seat=pin,torso=spherical", "double-combi,legs=pedalling",
@@ -25,6 +29,9 @@ WIND = "seat=pin,torso=spherical,legs=pedalling"  # built again with the crosswi
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.error = partial(fail, "model_build")
+    parser.parse_args()  # no options: anything given is an error, not ignored
     from nohands.data import data_dir
 
     os.environ["NOHANDS_DATA_DIR"] = str(data_dir())

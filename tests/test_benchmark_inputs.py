@@ -100,6 +100,7 @@ def _missing_run(tmp_path: Path) -> Path:
     ("ncs_linear.py", ("--results", "{tmp}"), "is a folder; name a .jsonl file"),
     ("turn_kink.py", ("--results", "{tmp}"), "Is a directory"),
     ("plain_matrix.py", ("--results", "{tmp}"), "Is a directory"),
+    ("model_build.py", ("--bogus",), "unrecognized arguments: --bogus"),
 ])
 def test_bad_input_is_one_line(tmp_path, script, args, message):
     places = {"tmp": tmp_path, "corrupt": _corrupt(tmp_path),
