@@ -13,6 +13,8 @@ from nohands.cli import _continuation_notes
 from nohands.errors import InputError
 from nohands.ocp import Reporter, solve
 from nohands.ocp.continuation import (
+    EFFORT_RATIOS,
+    FEASIBLE_GAP,
     MIN_STEP,
     bound_family,
     continue_task,
@@ -126,19 +128,58 @@ def test_a_small_no_countersteer_turn_from_the_free_turn(data_path):
     assert reached == last["bounds"]
 
 
+def test_a_one_joint_rider_has_no_turn_without_counter_steer(data_path):
+    """Single-Pin, default profile, 60 nodes: the least violation of steer >= 0 and yaw >= 0
+    stays at the same excess (a counter-steer of about 0.5 deg) as the effort's weight falls
+    by 1e8, so the continuation stops short there without stepping, and the rescue ends."""
+    result = solve("single-pin", "turn-no-countersteer", nodes=60, max_iter=150,
+                   reporter=QUIET)
+    assert not result.converged
+    found = next(s["tightened_from"] for s in result.starts if s.get("tightened_from"))
+    least = [s for s in found["steps"] if s.get("step") == "least violation"]
+    assert len(least) == len(EFFORT_RATIOS) == len(found["steps"]) - 1
+    gaps = [s["gap"] for s in least]
+    assert min(gaps) > FEASIBLE_GAP and max(gaps) < 1.5 * min(gaps)
+    assert found["reached"]["steer"][0] < -0.2 * DEG
+    assert 0.5 < found["fraction_reached"] < 1.0
+    assert [s["strategy"] for s in result.starts][-1] == "tightened"  # nothing after it
+
+
 def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
-    """Double-Pin, 60 nodes: the continuation reaches the task's bounds, and the task's own
-    attempt, warm-started from that step, stays at its optimum (a cold restart from the
-    same point ended 0.66 % higher)."""
+    """Double-Pin, 60 nodes: the least-violation step leaves no excess over the task's
+    bounds, a point inside them is found and the task solved from it with its own objective
+    scaling; that step is the start's attempt (a cold restart from the same point ended
+    0.66 % higher)."""
     result = solve("double-pin", "turn-no-countersteer", nodes=60, guess="tightened",
                    max_iter=150, reporter=QUIET)
     (start,) = result.starts
     found = start["tightened_from"]
     assert result.converged and found["fraction_reached"] == 1.0
+    kinds = [s.get("step") for s in found["steps"]]
+    assert kinds == [None, *["least violation"] * len(EFFORT_RATIOS), "feasible point", "task"]
+    assert found["steps"][len(EFFORT_RATIOS)]["gap"] <= FEASIBLE_GAP
     last = found["steps"][-1]
     assert last["fraction"] == 1.0 and last["converged"]
-    assert result.outcome.objective == pytest.approx(last["objective"], rel=1e-8)
-    assert start["iterations"] <= 10  # warm: a few iterations at a small barrier
+    assert start["objective_scale"] == last["objective_scale"] < 1e6  # not the problem's
+    assert start["iterations"] == last["iterations"]
+    assert result.outcome.objective == last["objective"]
+
+
+@pytest.mark.slow
+def test_the_thesis_double_pin_turns_without_counter_steer(data_path):
+    """The plain command under thesis-2025 (250 nodes, about 3 min): the path guess fails,
+    the tightened start finds a point inside the task's bounds and the task converges from
+    it, above the free turn's optimum (17.340003, benchmarks/plain_matrix.md) and within the
+    bounds; the record keeps the objective scaling it ran with."""
+    result = solve("double-pin", "turn-no-countersteer", profile="thesis-2025", reporter=QUIET)
+    assert result.converged, result.outcome.status_message
+    start = next(s for s in result.starts if s["converged"])
+    steps = start["tightened_from"]["steps"]
+    assert start["strategy"] == "tightened" and steps[-1]["step"] == "task"
+    assert start["objective_scale"] == steps[-1]["objective_scale"] < 1e4
+    assert result.outcome.objective > 17.340003 + 1.0
+    assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8
+    assert result.outcome.max_constraint_violation < 1e-6
 
 
 def test_the_wind_family_poses_a_fraction_of_the_wind():
@@ -152,8 +193,8 @@ def test_the_wind_family_poses_a_fraction_of_the_wind():
 
 def test_a_crosswind_reached_by_ramping_its_wind(data_path):
     """Single-Pin, default profile, 18 km/h on 40 nodes: ridden without wind first, then
-    with the wind in steps up to all of it; the task's own attempt stays at the last step's
-    optimum, and the steps' wind scales grow to the task's."""
+    with the wind in steps up to all of it; the last step is the start's attempt, and the
+    steps' wind scales grow to the task's."""
     result = solve("single-pin", "crosswind", speed=5.0, nodes=40, guess="ramped",
                    max_iter=150, reporter=QUIET)
     (start,) = result.starts

@@ -19,6 +19,7 @@ from nohands.ocp.attempt import run_ipopt
 from nohands.ocp.guess import initial_guess
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.objective import (
+    BoundExcess,
     Effort,
     EffortMeasure,
     Objective,
@@ -111,6 +112,21 @@ def test_split_work():
     assert objective.value(free, {"work": 2.0}) == pytest.approx(expected, rel=1e-14)
     _check_derivatives(objective, free, {"work": 2.0})
     assert objective.hessian_values(free, {"work": 1.0}).size == 0  # linear
+
+
+def test_bound_excess_from_its_first_node():
+    """The squared excess of x and steer over their bounds, summed from node ``first`` on
+    (the least-violation step's objective; nohands.ocp.continuation)."""
+    bounds = {"x": (3.0, 12.0), "steer": (0.0, 0.5)}
+    objective = _objective((BoundExcess(bounds, first=2),), Turn())
+    free, values = _point(Turn(), 5)
+    over = [np.minimum(0, values[2:, i] - lo)**2 + np.maximum(0, values[2:, i] - hi)**2
+            for i, (lo, hi) in ((0, bounds["x"]), (2, bounds["steer"]))]
+    assert np.sum(over) > 0
+    assert objective.value(free, {"excess": 1.0}) == pytest.approx(H * np.sum(over),
+                                                                   rel=1e-14)
+    _check_derivatives(objective, free, {"excess": 1.0})
+    assert not objective.gradient(free, {"excess": 1.0}).reshape(NODES, -1)[:2].any()
 
 
 def test_all_terms_together_on_the_turn():
@@ -220,6 +236,25 @@ def test_weights_per_run(lane_switch):
     with pytest.raises(InputError), problem.weighted({"curvature": 1.0}):
         pass
     assert problem.weights == problem.default_weights
+
+
+def test_posed_with_another_objective_for_a_block(lane_switch):
+    """``posed_with`` poses other terms, weights and objective scaling for a block and
+    restores the problem's own after it."""
+    problem, nlp = lane_switch, lane_switch.nlp
+    free, _ = _recorded_point(problem)
+    own, scale = problem.objective(free), problem.objective_scale(problem.default_weights)
+    terms = (Effort(), BoundExcess({"steer": (0.0, 0.1)}, first=1))
+    with problem.posed_with(terms, {"effort": 1e-3, "excess": 1.0}, 7.0):
+        assert problem.cost.names == ("effort", "excess") and problem.nlp is not nlp
+        assert problem.objective_scale({}) == 7.0
+        parts = problem.cost.term_values(free)
+        assert parts["excess"] > 0
+        assert problem.nlp.objective(free) == pytest.approx(
+            (1e-6 * parts["effort"] + parts["excess"]) / (1 + 1e-6), rel=1e-14)
+    assert problem.nlp is nlp and problem.cost.names == ("tracking", "effort")
+    assert problem.objective(free) == own
+    assert problem.objective_scale(problem.default_weights) == scale
 
 
 def test_effort_of_named_inputs():

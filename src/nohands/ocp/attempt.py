@@ -60,6 +60,7 @@ class Attempt:
     ramped_from: dict | None = None  # the ramped guess: its continuation's steps
     coarse_from: dict | None = None  # the coarse guess: the coarse grid's solve
     refined_from: dict | None = None  # the refined guess: the doubled grid's solve
+    objective_scale: float | None = None  # IPOPT's objective scaling if not the problem's
     sides: dict | None = None  # the sides loop's passes (nohands.ocp.sides)
 
     @property
@@ -95,22 +96,27 @@ def _iteration_limit(problem, hessian: str, warm: bool) -> int:
 
 
 def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
-              warm: Attempt | None = None, hessian: str | None = None) -> Attempt:
+              warm: Attempt | None = None, hessian: str | None = None,
+              scale: float | None = None) -> Attempt:
     """One IPOPT run of ``problem`` from ``guess`` with objective ``weights``, the problem's
     Hessian or ``hessian``, warm-started from ``warm`` if given; with the exact Hessian and
-    the reference's turn residual, the sides loop of such runs (``nohands.ocp.sides``)."""
+    the reference's turn residual, the sides loop of such runs (``nohands.ocp.sides``).
+    IPOPT's objective scaling is ``scale``, else ``warm``'s if it had its own, else the
+    problem's (``objective_scale``)."""
     hessian = hessian or problem.hessian
     limit = _iteration_limit(problem, hessian, warm is not None)
+    if scale is None and warm is not None:
+        scale = warm.objective_scale
     if hessian == "exact" and applies(problem):
         return solve_sided(problem, guess, weights, partial(run_once, hessian=hessian,
-                                                            limit=limit), warm)
-    return run_once(problem, guess, weights, warm, hessian, limit)
+                                                            limit=limit, scale=scale), warm)
+    return run_once(problem, guess, weights, warm, hessian, limit, scale)
 
 
 def run_once(problem, guess: np.ndarray, weights: dict[str, float], warm: Attempt | None,
-             hessian: str, limit: int) -> Attempt:
+             hessian: str, limit: int, scale: float | None = None) -> Attempt:
     """One IPOPT run of ``problem`` as posed (``run_ipopt``'s, at most ``limit``
-    iterations)."""
+    iterations; the objective scaled by ``scale``, or by the problem's)."""
     problem.iterations = 0
     nlp = problem.nlp
     nlp.add_option("hessian_approximation", hessian)
@@ -118,7 +124,8 @@ def run_once(problem, guess: np.ndarray, weights: dict[str, float], warm: Attemp
     nlp.add_option("max_iter", limit)
     nlp.add_option("warm_start_init_point", "yes" if warm else "no")
     nlp.add_option("mu_init", WARM_MU if warm else COLD_MU)
-    nlp.add_option("obj_scaling_factor", problem.objective_scale(weights))
+    nlp.add_option("obj_scaling_factor", problem.objective_scale(weights) if scale is None
+                   else scale)
     for key, value in problem.solver.options:  # options the user gave win over the above
         if key in ("mu_init", "warm_start_init_point", "obj_scaling_factor"):
             nlp.add_option(key, value)
@@ -138,7 +145,8 @@ def run_once(problem, guess: np.ndarray, weights: dict[str, float], warm: Attemp
         iterations=int(problem.iterations), hessian=hessian,
         solve_s=time.perf_counter() - start, interrupted=bool(problem.stop_requested),
         weights=dict(weights),
-        multipliers=tuple(np.asarray(info[k]) for k in ("mult_g", "mult_x_L", "mult_x_U")))
+        multipliers=tuple(np.asarray(info[k]) for k in ("mult_g", "mult_x_L", "mult_x_U")),
+        objective_scale=scale)
 
 
 def with_metrics(problem, attempt: Attempt, measure) -> Attempt:

@@ -11,14 +11,24 @@ Two families, each a start of its own name:
 - ``ramped``: a task with wind (the crosswind). The easy task rides without it; a step
   applies that fraction of the task's wind force.
 
-The easy task is solved from the path guess, then the task is posed at fractions of the way,
-half the way first, each solve starting from the last converged one (clipped into its
-bounds); a step that does not converge is halved, down to ``MIN_STEP`` of the way. The last
-converged step's optimum is the start of the task itself, and the steps (what was posed,
-status, iterations, objective) are its record, so a task no continuation reaches says how far
-it got (the least counter-steer a no-counter-steer turn was solved with, how much of its wind
-a crosswind was ridden through). Each step is one run of the problem's own Hessian, without
-the limited-memory fallback.
+The easy task is solved from the path guess. A tightened task is then first reached directly
+(``least_violation``): from the relaxed optimum, the squared excess over the task's bounds
+is minimised on the relaxed task, with the effort at a falling fraction of its weight
+(``EFFORT_RATIOS``); if the excess left is within ``FEASIBLE_GAP`` of the bounds' range, a
+point inside them is found (the effort alone minimised under the task's bounds; if that does
+not converge, the least-violation point clipped into them) and the task solved from it with
+IPOPT's objective scaled to at most ``TASK_SCALED`` there: scaled as the problem scales
+(``1 / (1 - W)``) the no-counter-steer turns under ``thesis-2025`` stall even at their own
+optimum (docs/tasks.md, "Infeasible tasks"). A larger excess left is where the continuation
+stops short: no point near the relaxed optimum meets the bounds (the least counter-steer of
+a one-joint rider's turn). Otherwise, and for the ramped family, the task is posed at
+fractions of the way, half the way first, each solve starting from the last converged one
+(clipped into its bounds); a step that does not converge is halved, down to ``MIN_STEP`` of
+the way. The last converged step's optimum is the start of the task itself, and the steps
+(what was posed, status, iterations, objective) are its record, so a task no continuation
+reaches says how far it got (the least counter-steer a no-counter-steer turn was solved
+with, how much of its wind a crosswind was ridden through). Each step is one run of the
+problem's own Hessian, without the limited-memory fallback.
 """
 from __future__ import annotations
 
@@ -27,11 +37,29 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["CONTINUED", "Continuation", "bound_family", "continue_task", "relaxed_task",
-           "tightened_bounds", "wind_family"]
+from nohands.ocp.attempt import run_once
+from nohands.ocp.objective import BoundExcess
+
+__all__ = ["CONTINUED", "Continuation", "bound_family", "continue_task", "least_violation",
+           "relaxed_task", "tightened_bounds", "wind_family"]
 
 FIRST_STEP, MIN_STEP = 0.5, 1 / 16  # of the way from the easy task to the task
 CONTINUED = ("tightened", "ramped")  # the continuation starts, by family
+# The least-violation step: the effort's coefficient over the excess', in turn (each solve
+# from the last); its solves' objective scaling and iteration limit; the excess left (of the
+# bound's range) above which no feasible point is near. Measured (2026-12-25, the
+# no-counter-steer turns): the riders with two or three joints leave 1e-7 to 2e-5 of the
+# steer's range (0 to 75 deg), the one-joint ones 6e-3 (Single-Pin, thesis-2025: steer down
+# to -0.48 deg, whatever the ratio from 1e-10 to 1e-18).
+EFFORT_RATIOS = (1e-10, 1e-14, 1e-18)  # all three also where the first leaves little excess:
+# from the first alone the thesis-2025 Double-Pin's point inside the bounds is not found
+EXCESS_SCALE, LEAST_MAX_ITER = 1e3, 1000
+FEASIBLE_GAP = 1e-3
+# The task from the feasible point: IPOPT's objective scaled to at most this there (scaled as
+# the problem scales, 1 / (1 - W) = 1e6, the thesis-2025 Double-Pin no-counter-steer turn
+# stalls at 1000 iterations even from its own optimum; scaled to 1, 24 or 2400 there it
+# converges in 224-1210)
+TASK_SCALED = 1e3
 
 
 def tightened_bounds(task, bounds: dict[str, tuple[float, float]], relaxed_bounds: dict
@@ -125,16 +153,23 @@ class Continuation:
 
 
 def continue_task(family: Family, make_problem: Callable, guess: Callable, solve: Callable,
-                  report: Callable[[str], None]) -> Continuation:
+                  report: Callable[[str], None], task=None) -> Continuation:
     """Continue from ``family.easy`` to the task. ``make_problem(task)`` builds a problem,
-    ``guess(problem)`` its first free vector and ``solve(problem, free)`` an ``Attempt``;
-    ``report`` gets a line per step."""
+    ``guess(problem)`` its first free vector and ``solve(problem, free, scale=None)`` an
+    ``Attempt`` (``scale``: IPOPT's objective scaling, if not the problem's); ``report`` gets
+    a line per step. Given the ``task`` of a ``tightened`` family, its least-violation step
+    is tried first (exact backend)."""
     easy = make_problem(family.easy)
     attempt = solve(easy, guess(easy))
     steps = [_record("relaxed", family.key, family.start, attempt)]
     report(_line(family, steps[-1]))
     if not attempt.converged or attempt.interrupted:
         return Continuation(family.key, attempt.free, steps)
+    if task is not None and family.name == "tightened":
+        direct = least_violation(task, easy, attempt.free, make_problem, solve, report)
+        steps.extend(direct.steps)
+        if direct.final is not None or direct.stopped_short or direct.interrupted:
+            return Continuation(family.key, direct.free, steps, direct.final)
     easy_optimum, free, done, step = attempt.free, attempt.free, 0.0, FIRST_STEP
     while done < 1.0 and step >= MIN_STEP:
         fraction = min(1.0, done + step)
@@ -151,6 +186,102 @@ def continue_task(family: Family, make_problem: Callable, guess: Callable, solve
         else:
             step /= 2
     return Continuation(family.key, free, steps, attempt if done == 1.0 else None)
+
+
+@dataclasses.dataclass(frozen=True)
+class Direct:
+    """The least-violation step's outcome: its records, the point it ended on, whether it
+    showed no feasible point near (``stopped_short``) or was interrupted, and the task's
+    attempt if it reached the task."""
+
+    steps: list[dict]
+    free: np.ndarray
+    stopped_short: bool = False
+    interrupted: bool = False
+    final: object | None = None
+
+
+def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, solve: Callable,
+                    report: Callable[[str], None]) -> Direct:
+    """The tightened ``task`` reached from the relaxed problem ``easy``'s ``optimum`` by
+    least violation (the module's docstring); ``make_problem`` and ``solve`` as
+    ``continue_task``'s."""
+    bounds = {name: (lo, hi) for name, lo, hi in task.bounds}
+    effort = {name: weight for name, weight in easy.default_weights.items()
+              if name != "tracking"}
+    start = easy.conventions.initial_node  # the task's bounds hold from here on
+    terms = (*easy.effort_terms, BoundExcess(bounds, start))
+    steps, free = [], optimum
+    with easy.posed_with(terms, {**effort, "excess": 1.0}, EXCESS_SCALE):
+        for ratio in EFFORT_RATIOS:
+            weights = {**{n: w * np.sqrt(ratio) for n, w in effort.items()}, "excess": 1.0}
+            attempt = run_once(easy, free, weights, None, "exact", LEAST_MAX_ITER)
+            reached, gap = _reach(easy, attempt.free, bounds)
+            steps.append({**_record(_fraction(easy, optimum, attempt.free, bounds),
+                                    "bounds", reached, attempt),
+                          "step": "least violation", "effort_ratio": ratio, "gap": gap})
+            report(f"  tightened guess, least violation of the task's bounds (effort ratio "
+                   f"{ratio:g}): {'converged' if attempt.converged else 'NOT converged'} "
+                   f"({attempt.iterations} iterations; {_bounds_text(reached)})")
+            if attempt.interrupted or not attempt.converged:
+                return Direct(steps, free, interrupted=attempt.interrupted)
+            free = attempt.free
+    if gap > FEASIBLE_GAP:
+        report(f"  tightened guess: no point near the relaxed optimum meets the task's bounds "
+               f"(excess left {gap:.3g} of their range)")
+        return Direct(steps, free, stopped_short=True)
+    problem = make_problem(task)
+    free = np.clip(free, *problem.bound_arrays())
+    with problem.posed_with(problem.effort_terms, effort, 1.0):
+        attempt = run_once(problem, free, effort, None, "exact", LEAST_MAX_ITER)
+    steps.append({**_record(1.0, "bounds", bounds, attempt), "step": "feasible point"})
+    report(f"  tightened guess, a point inside the task's bounds (least effort): "
+           f"{'converged' if attempt.converged else 'NOT converged'} "
+           f"({attempt.iterations} iterations)")
+    if attempt.interrupted:
+        return Direct(steps, free, interrupted=True)
+    feasible = attempt.converged
+    if feasible:  # else the task from the least-violation point, clipped
+        free = attempt.free
+    weights = problem.default_weights
+    scale = min(problem.objective_scale(weights),
+                TASK_SCALED / max(problem.objective(free, weights), 1e-300))
+    attempt = solve(problem, free, scale=scale)
+    steps.append({**_record(1.0, "bounds", bounds, attempt), "step": "task",
+                  "objective_scale": scale})
+    report(f"  tightened guess, the task from "
+           f"{'that point' if feasible else 'the least-violation point'} "
+           f"(objective scaled by {scale:.3g}): "
+           f"{'converged' if attempt.converged else 'NOT converged'} "
+           f"({attempt.iterations} iterations, objective {attempt.objective:.6g})")
+    return Direct(steps, attempt.free if attempt.converged else free,
+                  interrupted=attempt.interrupted,
+                  final=attempt if attempt.converged else None)
+
+
+def _reach(problem, free: np.ndarray, bounds: dict) -> tuple[dict, float]:
+    """The bounds ``free`` meets from the start on (each the task's or, past it, the state's
+    extreme) and the largest excess over the task's, of its bound's range."""
+    states, _ = problem.unpack(free)
+    states = states[problem.conventions.initial_node:]  # where the task's bounds hold
+    reached, gap = {}, 0.0
+    for name, (lo, hi) in bounds.items():
+        column = states[:, problem.state_names.index(name)]
+        least, most = float(np.min(column)), float(np.max(column))
+        reached[name] = (min(lo, least), max(hi, most))
+        gap = max(gap, (lo - least) / (hi - lo), (most - hi) / (hi - lo))
+    return reached, gap
+
+
+def _fraction(problem, optimum: np.ndarray, free: np.ndarray, bounds: dict) -> float:
+    """How far ``free`` is from the relaxed ``optimum`` to the task's ``bounds``: the least
+    over the bounds the optimum exceeds of the share of its excess removed (1: none left)."""
+    before, _ = _reach(problem, optimum, bounds)
+    after, _ = _reach(problem, free, bounds)
+    shares = [(b - a) / (b - t) for name, (lo, hi) in bounds.items()
+              for b, a, t in ((before[name][0], after[name][0], lo),
+                              (before[name][1], after[name][1], hi)) if b != t]
+    return float(min(shares, default=1.0))
 
 
 def _record(fraction, key: str, posed, attempt) -> dict:

@@ -38,14 +38,18 @@ MODES = 3  # raised-cosine modes over the duration: value and slope zero at both
 # another problem's optimum:
 SOLVED_FIRST = ("coarse", "refined", "lifted", "tightened", "ramped")
 # Tried in this order when no start converged (before the fallback), where they apply: the
-# refined guess (the thesis-2025 turns only) solves a grid of twice this one's nodes, the one
-# start from which their free turns converge on their own grid; the simulated guess costs a
-# simulation; the coarse one solves a grid a third of this one's; the
-# ramped one this model without its wind (which converges at once) and then with it in
-# steps; the lifted one solves a nested model with its own starts and rescues (recursively:
-# minutes, and builds of models not cached; the Double-Combi with pedalling legs' crosswind
-# spent over 15 min in Double-Pin's and Single-Pin's with legs before reaching its ramp).
-RESCUE = ("refined", "simulated", "coarse", "ramped", "lifted", "tightened")
+# tightened guess (a task with bounds of its own: the no-counter-steer turns) reaches the
+# task by least violation from the relaxed task's optimum or shows that no point near it
+# meets the bounds, which ends the rescue (the other rescues cost minutes on those turns
+# under thesis-2025 and converge on none); the refined guess (the thesis-2025 turns only)
+# solves a grid of twice this one's nodes, the one start from which their free turns
+# converge on their own grid; the simulated guess costs a simulation; the coarse one
+# solves a grid a third of this one's; the ramped one this model without its wind (which
+# converges at once) and then with it in steps; the lifted one solves a nested model with
+# its own starts and rescues (recursively: minutes, and builds of models not cached; the
+# Double-Combi with pedalling legs' crosswind spent over 15 min in Double-Pin's and
+# Single-Pin's with legs before reaching its ramp).
+RESCUE = ("tightened", "refined", "simulated", "coarse", "ramped", "lifted")
 # The simulated guess' path follower: Bryson's rule (the largest wanted error of each kind,
 # in m, rad, rad/s or m/s, and N m), and how finely it samples the path.
 FOLLOWER_SCALES = {"position": 0.25, "angle": 0.1, "speed": 1.0, "torque": 20.0}

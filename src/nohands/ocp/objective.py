@@ -38,8 +38,8 @@ import numpy as np
 from nohands.errors import InputError
 from nohands.ocp.buffers import MappedBuffer
 
-__all__ = ["MEASURES", "Effort", "EffortMeasure", "IntervalTerm", "NodeSymbols", "NodeTerm",
-           "Objective", "SplitWork", "Term", "TorqueRate", "Tracking", "thesis_terms",
+__all__ = ["MEASURES", "BoundExcess", "Effort", "EffortMeasure", "IntervalTerm", "NodeSymbols",
+           "NodeTerm", "Objective", "SplitWork", "Term", "TorqueRate", "Tracking", "thesis_terms",
            "thesis_weights"]
 
 PATH_COORDINATES = ("x", "y")  # the rear contact, where the path's residual is taken
@@ -78,6 +78,7 @@ class Term(ABC):
 
     name: str
     span: int
+    first: int = 0  # the first node it sums from
     splits: tuple[tuple[str, str, str, str], ...] = ()  # (positive, negative, input, rate)
     # variables the problem adds for the term, with p+ - p- = input * rate, p+, p- >= 0
 
@@ -144,6 +145,21 @@ class TorqueRate(IntervalTerm):
     def integrand(self, previous, current, h):
         names = current.inputs if self.inputs is None else self.inputs
         return ca.sum1(ca.vertcat(*(((current[n] - previous[n]) / h)**2 for n in names)))
+
+
+class BoundExcess(NodeTerm):
+    """Squared excess of named states over bounds, ``sum (min(0, v - lo)^2 + max(0, v -
+    hi)^2)`` from node ``first`` on: the violation the ``tightened`` continuation's
+    least-violation step minimises (nohands.ocp.continuation)."""
+
+    name = "excess"
+
+    def __init__(self, bounds: Mapping[str, tuple[float, float]], first: int = 0) -> None:
+        self.bounds, self.first = dict(bounds), int(first)
+
+    def integrand(self, node, h):
+        return ca.sum1(ca.vertcat(*(ca.fmin(0, node[n] - lo)**2 + ca.fmax(0, node[n] - hi)**2
+                                    for n, (lo, hi) in self.bounds.items())))
 
 
 class SplitWork(NodeTerm):
@@ -354,10 +370,11 @@ class Objective:
     def _build(self, term: Term, columns: np.ndarray) -> _Generated:
         functions, used, grad_rows, hess_rows, hess_cols, uses_path = _generate(
             term, self.states, self.inputs, self.splits)
-        count = self.nodes - term.span + 1
+        count = self.nodes - term.span + 1 - term.first
         if count < 1:
             raise InputError(f"the objective term {term.name!r} needs {term.span} nodes")
-        variables = np.vstack([columns[j:j + count].T for j in range(term.span)])[used]
+        variables = np.vstack([columns[term.first + j:term.first + j + count].T
+                               for j in range(term.span)])[used]
         a, b = variables[hess_rows], variables[hess_cols]
         inputs = [np.empty((count, len(used))), np.zeros((count, term.span)),
                   np.zeros((count, JET * term.span)), np.array([self.interval])]
@@ -415,7 +432,7 @@ class Objective:
             for j in range(term.span):
                 for i, part in enumerate(parts, start):
                     target = e[:, j] if i == 0 else jet[:, JET * j + i - 1]
-                    target[...] = np.asarray(part)[j:j + count]
+                    target[...] = np.asarray(part)[term.first + j:term.first + j + count]
 
     def _first_order(self, free: np.ndarray):
         """Each term's values (evaluations, 1) and gradient entries (evaluations, entries)."""

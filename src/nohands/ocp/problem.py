@@ -120,6 +120,7 @@ class CollocationProblem:
         self._default_weights = {"tracking": float(task.tracking_weight),
                                  **self.effort.weights}
         self._weights: dict[str, float] | None = None  # set by weighted() for one run
+        self._scale: float | None = None  # set by posed_with() for its block
         self._check_feasible()
         self.progress, self.stop_requested, self.iterations = progress, False, 0
         self.codegen: dict[str, float | bool] = {}
@@ -243,13 +244,13 @@ class CollocationProblem:
                         dtype=np.int64).reshape(-1, 4, nodes).transpose(1, 0, 2)
 
     # --- objective ------------------------------------------------------------------------
-    def _objective(self) -> Objective:
-        """The objective terms (tracking, then the effort measure's) on this problem's free
-        vector."""
+    def _objective(self, terms: tuple | None = None) -> Objective:
+        """The objective of ``terms`` (default: tracking, then the effort measure's) on this
+        problem's free vector."""
         index = np.arange(self.nlp_size)
         states, inputs = self.unpack(index)
         splits = index[self.nodes * (len(self.state_names) + len(self.input_names)):]
-        return Objective((Tracking(), *self.effort_terms),
+        return Objective(terms or (Tracking(), *self.effort_terms),
                          tracking_path(self.conventions, self.path), self.interval,
                          self.state_names, self.input_names,
                          np.hstack([states, inputs, splits.reshape(-1, self.nodes).T]),
@@ -279,6 +280,20 @@ class CollocationProblem:
         finally:
             self._weights = previous
 
+    @contextlib.contextmanager
+    def posed_with(self, terms: tuple, weights: dict[str, float], scale: float):
+        """Inside the block the objective is ``terms`` with default ``weights`` and IPOPT's
+        objective scaling ``scale`` (exact backend): the ``tightened`` continuation's
+        least-violation and feasibility solves (nohands.ocp.continuation)."""
+        saved = self.cost, self._default_weights, self.nlp, self._scale
+        self.cost, self._default_weights, self._scale = self._objective(terms), dict(weights), \
+            float(scale)
+        self.nlp = self.bounded_nlp(*self.bound_arrays())
+        try:
+            yield self
+        finally:
+            self.cost, self._default_weights, self.nlp, self._scale = saved
+
     def objective_scale(self, weights: dict[str, float]) -> float:
         """IPOPT's objective scaling for a run with ``weights``: one over the effort
         measure's coefficient (``1 - W``; of a weighted sum, its terms' sum), so the effort
@@ -286,6 +301,8 @@ class CollocationProblem:
         Unscaled, the objective (1e-3 on the turns at w_t 1000) is swamped by IPOPT's barrier
         terms: Double-Pin turn, default, exact Hessian: 1500 iterations without converging
         before, 9 with it (docs/tasks.md, "Scaling")."""
+        if self._scale is not None:
+            return self._scale
         merged = {**self._default_weights, **weights}
         coefficients = dict(zip(self.cost.names, self.cost.coefficients(merged), strict=True))
         effort = float(sum(coefficients[name] for name in self.effort.weights))

@@ -195,11 +195,12 @@ class _Run:
     def _solve_starts(self) -> list[Attempt]:
         return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
                             self._guess, self._finish, self.reporter, self._rescue(),
-                            self._fallback, self._warm, self._stopped_short)
+                            self._fallback, self._reached, self._stopped_short)
 
-    def _warm(self, strategy: str) -> Attempt | None:
-        """A continuation start warm-starts from its step at the task itself, if one
-        converged (a cold restart there can leave that optimum)."""
+    def _reached(self, strategy: str) -> Attempt | None:
+        """A continuation start's step at the task itself, if one converged: the start's
+        attempt (solving the task again from it can leave that optimum: a cold restart ended
+        0.66 % higher, and the sides loop starts from other sides)."""
         found = self._continued.get(strategy)
         return None if found is None else found.final
 
@@ -314,7 +315,9 @@ class _Run:
             weights = self.spec.objective.weight_map
             found = continue_task(
                 family, self._make_problem, lambda problem: initial_guess(problem, "path"),
-                lambda problem, free: run_ipopt(problem, free, weights), self.reporter.stage)
+                lambda problem, free, scale=None: run_ipopt(problem, free, weights,
+                                                            scale=scale),
+                self.reporter.stage, task if self.spec.solver.backend == "exact" else None)
             self._continued[strategy] = found
             self.timings[f"{strategy}_s"] = time.perf_counter() - mark
             if any(step.get("interrupted") for step in found.steps):
