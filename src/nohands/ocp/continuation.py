@@ -48,9 +48,9 @@ CONTINUED = ("tightened", "ramped")  # the continuation starts, by family
 # The least-violation step: the effort's coefficient over the excess', in turn (each solve
 # from the last); its solves' objective scaling and iteration limit; the excess left (of the
 # bound's range) above which no feasible point is near. Measured (2026-12-25, the
-# no-counter-steer turns): the riders with two or three joints leave 1e-7 to 2e-5 of the
-# steer's range (0 to 75 deg), the one-joint ones 6e-3 (Single-Pin, thesis-2025: steer down
-# to -0.48 deg, whatever the ratio from 1e-10 to 1e-18).
+# no-counter-steer turns): the riders with two or three joints leave 1e-8 to 1.4e-5 of the
+# steer's range (0 to 75 deg), the one-joint ones 3e-3 to 1.3e-2 (Single-Pin, thesis-2025:
+# steer down to -0.48 deg, whatever the ratio from 1e-10 to 1e-18).
 EFFORT_RATIOS = (1e-10, 1e-14, 1e-18)  # all three also where the first leaves little excess:
 # from the first alone the thesis-2025 Double-Pin's point inside the bounds is not found
 EXCESS_SCALE, LEAST_MAX_ITER = 1e3, 1000
