@@ -17,7 +17,8 @@ once, symbolically, for every term. Weights are inputs of the evaluation, never 
 generated functions: changing one needs no rebuild.
 
 Adding a term: subclass ``NodeTerm`` (``integrand(node, h)``) or ``IntervalTerm``
-(``integrand(previous, current, h)``), give it a ``name``, and pass it with a weight.
+(``integrand(previous, current, h)``), give it a ``name`` (and a ``first`` node to sum from,
+if not 0), and pass it with a weight.
 
 Effort measures (docs/tasks.md, "Effort measures"): ``MEASURES`` names the term of each
 (``torque``: ``Effort``, ``work``: ``SplitWork``, ``torque-rate``: ``TorqueRate``);
