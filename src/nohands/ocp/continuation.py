@@ -94,11 +94,10 @@ class Family:
 def bound_family(task, pairs: dict) -> Family:
     """The ``tightened`` family of ``task``'s ``pairs`` (``tightened_bounds``)."""
     def at(fraction, problem, free):
-        states, _ = problem.unpack(free)
+        extremes = _extremes(problem, free, pairs)
         bounds = {}
         for name, (_, (lo, hi)) in pairs.items():
-            column = states[:, problem.state_names.index(name)]
-            least, most = float(np.min(column)), float(np.max(column))
+            least, most = extremes[name]
             bounds[name] = (lo if least >= lo else least + fraction * (lo - least),
                             hi if most <= hi else most + fraction * (hi - most))
         return dataclasses.replace(task, bounds=tuple(
@@ -207,21 +206,21 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
     least violation (the module's docstring); ``make_problem`` and ``solve`` as
     ``continue_task``'s."""
     bounds = {name: (lo, hi) for name, lo, hi in task.bounds}
-    effort = {name: weight for name, weight in easy.default_weights.items()
-              if name != "tracking"}
+    effort = dict(easy.effort.weights)
     start = easy.conventions.initial_node  # the task's bounds hold from here on
     terms = (*easy.effort_terms, BoundExcess(bounds, start))
     steps, free = [], optimum
+    relaxed, _ = _reach(easy, optimum, bounds)
     with easy.posed_with(terms, {**effort, "excess": 1.0}, EXCESS_SCALE):
         for ratio in EFFORT_RATIOS:
             weights = {**{n: w * np.sqrt(ratio) for n, w in effort.items()}, "excess": 1.0}
             attempt = run_once(easy, free, weights, None, "exact", LEAST_MAX_ITER)
             reached, gap = _reach(easy, attempt.free, bounds)
-            steps.append({**_record(_fraction(easy, optimum, attempt.free, bounds),
-                                    "bounds", reached, attempt),
+            steps.append({**_record(_fraction(relaxed, reached, bounds), "bounds", reached,
+                                    attempt),
                           "step": "least violation", "effort_ratio": ratio, "gap": gap})
             report(f"  tightened guess, least violation of the task's bounds (effort ratio "
-                   f"{ratio:g}): {'converged' if attempt.converged else 'NOT converged'} "
+                   f"{ratio:g}): {_state(attempt.converged)} "
                    f"({attempt.iterations} iterations; {_bounds_text(reached)})")
             if attempt.interrupted or not attempt.converged:
                 return Direct(steps, free, interrupted=attempt.interrupted)
@@ -236,7 +235,7 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
         attempt = run_once(problem, free, effort, None, "exact", LEAST_MAX_ITER)
     steps.append({**_record(1.0, "bounds", bounds, attempt), "step": "feasible point"})
     report(f"  tightened guess, a point inside the task's bounds (least effort): "
-           f"{'converged' if attempt.converged else 'NOT converged'} "
+           f"{_state(attempt.converged)} "
            f"({attempt.iterations} iterations)")
     if attempt.interrupted:
         return Direct(steps, free, interrupted=True)
@@ -251,33 +250,36 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
                   "objective_scale": scale})
     report(f"  tightened guess, the task from "
            f"{'that point' if feasible else 'the least-violation point'} "
-           f"(objective scaled by {scale:.3g}): "
-           f"{'converged' if attempt.converged else 'NOT converged'} "
+           f"(objective scaled by {scale:.3g}): {_state(attempt.converged)} "
            f"({attempt.iterations} iterations, objective {attempt.objective:.6g})")
     return Direct(steps, attempt.free if attempt.converged else free,
                   interrupted=attempt.interrupted,
                   final=attempt if attempt.converged else None)
 
 
+def _extremes(problem, free: np.ndarray, names, first: int = 0) -> dict:
+    """Each named state's least and largest value in ``free`` from node ``first`` on."""
+    states, _ = problem.unpack(free)
+    columns = {name: states[first:, problem.state_names.index(name)] for name in names}
+    return {name: (float(np.min(c)), float(np.max(c))) for name, c in columns.items()}
+
+
 def _reach(problem, free: np.ndarray, bounds: dict) -> tuple[dict, float]:
     """The bounds ``free`` meets from the start on (each the task's or, past it, the state's
     extreme) and the largest excess over the task's, of its bound's range."""
-    states, _ = problem.unpack(free)
-    states = states[problem.conventions.initial_node:]  # where the task's bounds hold
+    extremes = _extremes(problem, free, bounds, problem.conventions.initial_node)
     reached, gap = {}, 0.0
     for name, (lo, hi) in bounds.items():
-        column = states[:, problem.state_names.index(name)]
-        least, most = float(np.min(column)), float(np.max(column))
+        least, most = extremes[name]
         reached[name] = (min(lo, least), max(hi, most))
         gap = max(gap, (lo - least) / (hi - lo), (most - hi) / (hi - lo))
     return reached, gap
 
 
-def _fraction(problem, optimum: np.ndarray, free: np.ndarray, bounds: dict) -> float:
-    """How far ``free`` is from the relaxed ``optimum`` to the task's ``bounds``: the least
-    over the bounds the optimum exceeds of the share of its excess removed (1: none left)."""
-    before, _ = _reach(problem, optimum, bounds)
-    after, _ = _reach(problem, free, bounds)
+def _fraction(before: dict, after: dict, bounds: dict) -> float:
+    """How far the bounds reached ``after`` are from those reached ``before`` (the relaxed
+    optimum's, ``_reach``) to the task's ``bounds``: the least over the bounds exceeded
+    before of the share of the excess removed (1: none left)."""
     shares = [(b - a) / (b - t) for name, (lo, hi) in bounds.items()
               for b, a, t in ((before[name][0], after[name][0], lo),
                               (before[name][1], after[name][1], hi)) if b != t]
@@ -297,5 +299,9 @@ def _line(family: Family, step: dict) -> str:
     where = ("relaxed task" if family.name == "tightened" else "without wind") if \
         step["fraction"] == "relaxed" else f"{100 * step['fraction']:.0f} % of the way"
     return (f"  {family.name} guess, {where} ({family.text(step[family.key])}): "
-            f"{'converged' if step['converged'] else 'NOT converged'} "
+            f"{_state(step['converged'])} "
             f"({step['iterations']} iterations, objective {step['objective']:.6g})")
+
+
+def _state(converged: bool) -> str:
+    return "converged" if converged else "NOT converged"
