@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from nohands.cli import main
+from nohands.interrupts import in_native_solve, signal_received, stops_on_signal
 from nohands.native import worker_threads
 from nohands.studies.reproduce import _studies
 from nohands.studies.store import FINISHED, LEASE_S, Store, owner_tag
@@ -238,6 +239,21 @@ def test_sweep_main_killed(data_path, tmp_path):
     rows = store.rows()
     assert all(r["status"] in FINISHED for r in rows)
     assert all(r["attempts"] == 1 for r in rows if r["id"] in finished)
+
+
+def test_a_second_signal_while_ipopt_iterates_raises_nothing():
+    """Inside IPOPT's own iterations a second signal only keeps the stop the first asked for
+    (a sweep's Ctrl-C reaches a worker twice; raised at a callback's first line it escaped as
+    a printed traceback); outside them it raises KeyboardInterrupt."""
+    with stops_on_signal():
+        os.kill(os.getpid(), signal.SIGINT)
+        with in_native_solve():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+        assert signal_received()
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
 
 
 @pytest.mark.parametrize("how", ["ctrl-c", "ctrl-c twice", "sigterm"])

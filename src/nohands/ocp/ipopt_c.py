@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nohands.errors import NohandsError
+from nohands.interrupts import in_native_solve
 from nohands.ocp.ipopt import cyipopt_wrapper
 
 __all__ = ["IpoptNLP"]
@@ -122,9 +123,10 @@ class IpoptNLP:
             raise ValueError(f"a start of {self._n} values (multipliers of {self._m} "
                              f"constraints and {self._n} bounds) expected")
         self._exception = None
-        status = _library().IpoptSolve(self._handle, _pointer(x), _pointer(g),
-                                       ctypes.byref(objective),
-                                       *(_pointer(v) for v in multipliers), None)
+        with in_native_solve():
+            status = _library().IpoptSolve(self._handle, _pointer(x), _pointer(g),
+                                           ctypes.byref(objective),
+                                           *(_pointer(v) for v in multipliers), None)
         if self._exception is not None:
             raise self._exception
         message = cyipopt_wrapper().STATUS_MESSAGES.get(status, b"unknown status")
