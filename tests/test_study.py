@@ -245,15 +245,20 @@ def test_a_second_signal_while_ipopt_iterates_raises_nothing():
     """Inside IPOPT's own iterations a second signal only keeps the stop the first asked for
     (a sweep's Ctrl-C reaches a worker twice; raised at a callback's first line it escaped as
     a printed traceback); outside them it raises KeyboardInterrupt."""
-    with stops_on_signal():
-        os.kill(os.getpid(), signal.SIGINT)
-        with in_native_solve():
+    try:
+        with stops_on_signal():
             os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)
-        assert signal_received()
-        with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)
+            with in_native_solve():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+            assert signal_received()
+            with pytest.raises(KeyboardInterrupt):
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+    finally:  # the signal stays received until the next block: an IPOPT run of a later
+        with stops_on_signal():  # test in this process outside one stopped at once
+            pass
+    assert not signal_received()
 
 
 @pytest.mark.parametrize("how", ["ctrl-c", "ctrl-c twice", "sigterm"])
