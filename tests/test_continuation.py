@@ -12,8 +12,10 @@ import pytest
 from nohands.cli import _continuation_notes
 from nohands.errors import InputError
 from nohands.ocp import Reporter, solve
+from nohands.ocp.attempt import UNSOLVED
 from nohands.ocp.continuation import (
     EFFORT_RATIOS,
+    EXCESS_STAYS,
     FEASIBLE_GAP,
     MIN_STEP,
     bound_family,
@@ -131,25 +133,33 @@ def test_a_small_no_countersteer_turn_from_the_free_turn(data_path):
 def test_a_one_joint_rider_has_no_turn_without_counter_steer(data_path):
     """Single-Pin, default profile, 60 nodes: the least violation of steer >= 0 and yaw >= 0
     stays at the same excess (a counter-steer of about 0.5 deg) as the effort's weight falls
-    by 1e8, so the continuation stops short there without stepping, and the rescue ends."""
+    by 1e4, so no third ratio is tried and the continuation stops short there without
+    stepping; the start's attempt is that point, evaluated (no solve from it), and the
+    rescue ends."""
     result = solve("single-pin", "turn-no-countersteer", nodes=60, max_iter=150,
                    reporter=QUIET)
     assert not result.converged
     found = next(s["tightened_from"] for s in result.starts if s.get("tightened_from"))
     least = [s for s in found["steps"] if s.get("step") == "least violation"]
-    assert len(least) == len(EFFORT_RATIOS) == len(found["steps"]) - 1
+    assert len(least) == 2 == len(found["steps"]) - 1
     gaps = [s["gap"] for s in least]
     assert min(gaps) > FEASIBLE_GAP and max(gaps) < 1.5 * min(gaps)
+    assert gaps[1] > EXCESS_STAYS * gaps[0]
     assert found["reached"]["steer"][0] < -0.2 * DEG
     assert 0.5 < found["fraction_reached"] < 1.0
-    assert [s["strategy"] for s in result.starts][-1] == "tightened"  # nothing after it
+    start = result.starts[-1]
+    assert start["strategy"] == "tightened"  # nothing after it
+    assert start["status"] == UNSOLVED and start["iterations"] == 0
+    assert start["infeasibility"] > 1e-6 and start["status_message"].startswith(
+        "no solve: the tightened continuation's last point")
 
 
 def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
     """Double-Pin, 60 nodes: the least-violation step leaves no excess over the task's
-    bounds, a point inside them is found and the task solved from it with its own objective
-    scaling; that step is the start's attempt (a cold restart from the same point ended
-    0.66 % higher)."""
+    bounds, a point inside them is found and the task solved from it with the problem's own
+    objective scaling (1 / (1 - W); capped only under the reference's turn residual), null
+    in the record; that step is the start's attempt (a cold restart from the
+    same point ended 0.66 % higher)."""
     result = solve("double-pin", "turn-no-countersteer", nodes=60, guess="tightened",
                    max_iter=150, reporter=QUIET)
     (start,) = result.starts
@@ -160,7 +170,7 @@ def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
     assert found["steps"][len(EFFORT_RATIOS)]["gap"] <= FEASIBLE_GAP
     last = found["steps"][-1]
     assert last["fraction"] == 1.0 and last["converged"]
-    assert start["objective_scale"] == last["objective_scale"] < 1e6  # not the problem's
+    assert start["objective_scale"] is None and last["objective_scale"] is None
     assert start["iterations"] == last["iterations"]
     assert result.outcome.objective == last["objective"]
 

@@ -20,9 +20,11 @@ import numpy as np
 from nohands.interrupts import stops_on_signal
 from nohands.ocp.sides import SIDES_MAX_ITER, applies, solve_sided
 
-__all__ = ["CONVERGED", "Attempt", "run_ipopt", "run_once", "with_metrics"]
+__all__ = ["CONVERGED", "UNSOLVED", "Attempt", "evaluated", "run_ipopt", "run_once",
+           "with_metrics"]
 
 CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
+UNSOLVED = -1000  # no IPOPT run: a point evaluated as it is (outside IPOPT's return codes)
 COLD_MU, WARM_MU = 0.1, 1e-6  # IPOPT's initial barrier parameter: default, warm start
 EXACT_MAX_ITER = 150  # an exact-Hessian solve that needs more has lost its way (converged
 # ones took 4-90 iterations on the thesis tasks; the few over 150 ended in poor optima)
@@ -147,6 +149,16 @@ def run_once(problem, guess: np.ndarray, weights: dict[str, float], warm: Attemp
         weights=dict(weights),
         multipliers=tuple(np.asarray(info[k]) for k in ("mult_g", "mult_x_L", "mult_x_U")),
         objective_scale=scale)
+
+
+def evaluated(problem, free: np.ndarray, weights: dict[str, float], why: str) -> Attempt:
+    """``free`` as the attempt of ``problem``, with no IPOPT run (status ``UNSOLVED``,
+    message ``why``): its objective and largest constraint violation."""
+    return Attempt(free=free, status=UNSOLVED, status_message=why,
+                   objective=float(problem.objective(free, weights)),
+                   infeasibility=float(problem.max_violation(free)), iterations=0,
+                   hessian=problem.hessian, solve_s=0.0, interrupted=False,
+                   weights=dict(weights))
 
 
 def with_metrics(problem, attempt: Attempt, measure) -> Attempt:

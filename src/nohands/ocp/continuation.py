@@ -14,21 +14,22 @@ Two families, each a start of its own name:
 The easy task is solved from the path guess. A tightened task is then first reached directly
 (``least_violation``): from the relaxed optimum, the squared excess over the task's bounds
 is minimised on the relaxed task, with the effort at a falling fraction of its weight
-(``EFFORT_RATIOS``); if the excess left is within ``FEASIBLE_GAP`` of the bounds' range, a
-point inside them is found (the effort alone minimised under the task's bounds; if that does
-not converge, the least-violation point clipped into them) and the task solved from it with
-IPOPT's objective scaled to at most ``TASK_SCALED`` there: scaled as the problem scales
-(``1 / (1 - W)``) the no-counter-steer turns under ``thesis-2025`` stall even at their own
-optimum (docs/tasks.md, "Infeasible tasks"). A larger excess left is where the continuation
-stops short: no point near the relaxed optimum meets the bounds (the least counter-steer of
-a one-joint rider's turn). Otherwise, and for the ramped family, the task is posed at
-fractions of the way, half the way first, each solve starting from the last converged one
-(clipped into its bounds); a step that does not converge is halved, down to ``MIN_STEP`` of
-the way. The last converged step's optimum is the start of the task itself, and the steps
-(what was posed, status, iterations, objective) are its record, so a task no continuation
-reaches says how far it got (the least counter-steer a no-counter-steer turn was solved
-with, how much of its wind a crosswind was ridden through). Each step is one run of the
-problem's own Hessian, without the limited-memory fallback.
+(``EFFORT_RATIOS``, until the excess stays); if the excess left is within ``FEASIBLE_GAP``
+of the bounds' range, a point inside them is found (the effort alone minimised under the
+task's bounds; if that does not converge, the least-violation point clipped into them) and
+the task solved from it, under the reference's turn residual with IPOPT's objective scaled
+to at most ``TASK_SCALED`` there: scaled as the problem scales (``1 / (1 - W)``) the
+no-counter-steer turns under ``thesis-2025`` stall even at their own optimum (docs/tasks.md,
+"Infeasible tasks"). A larger excess left is where the continuation stops short: no point
+near the relaxed optimum meets the bounds (the least counter-steer of a one-joint rider's
+turn). Otherwise, and for the ramped family, the task is posed at fractions of the way, half
+the way first, each solve starting from the last converged one (clipped into its bounds); a
+step that does not converge is halved, down to ``MIN_STEP`` of the way. The last converged
+step's optimum is the start of the task itself, and the steps (what was posed, status,
+iterations, objective) are its record, so a task no continuation reaches says how far it got
+(the least counter-steer a no-counter-steer turn was solved with, how much of its wind a
+crosswind was ridden through). Each step is one run of the problem's own Hessian, without
+the limited-memory fallback.
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ import numpy as np
 
 from nohands.ocp.attempt import run_once
 from nohands.ocp.objective import BoundExcess
+from nohands.ocp.sides import applies as sides_apply
 
 __all__ = ["CONTINUED", "Continuation", "bound_family", "continue_task", "least_violation",
            "relaxed_task", "tightened_bounds", "wind_family"]
@@ -55,10 +57,15 @@ EFFORT_RATIOS = (1e-10, 1e-14, 1e-18)  # all three also where the first leaves l
 # from the first alone the thesis-2025 Double-Pin's point inside the bounds is not found
 EXCESS_SCALE, LEAST_MAX_ITER = 1e3, 1000
 FEASIBLE_GAP = 1e-3
-# The task from the feasible point: IPOPT's objective scaled to at most this there (scaled as
-# the problem scales, 1 / (1 - W) = 1e6, the thesis-2025 Double-Pin no-counter-steer turn
-# stalls at 1000 iterations even from its own optimum; scaled to 1, 24 or 2400 there it
-# converges in 224-1210)
+EXCESS_STAYS = 0.5  # an excess above FEASIBLE_GAP and above this share of the last ratio's
+# stays: no further ratio (the one-joint riders' excess changed by less than 1.5x over all
+# three ratios)
+# The task from the feasible point under the reference's turn residual (the sides loop):
+# IPOPT's objective scaled to at most this there (scaled as the problem scales, 1 / (1 - W)
+# = 1e6, the thesis-2025 Double-Pin no-counter-steer turn stalls at 1000 iterations even from
+# its own optimum; scaled to 1, 24 or 2400 there it converges in 224-1210; to 4.2e4, 1000
+# iterations again). Elsewhere the problem's own scaling: capped, the default Double-Pin
+# turn ends 21 % higher (0.0089569 against 0.0073816, 2026-12-25)
 TASK_SCALED = 1e3
 
 
@@ -209,7 +216,7 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
     effort = dict(easy.effort.weights)
     start = easy.conventions.initial_node  # the task's bounds hold from here on
     terms = (*easy.effort_terms, BoundExcess(bounds, start))
-    steps, free = [], optimum
+    steps, free, last = [], optimum, None
     relaxed, _ = _reach(easy, optimum, bounds)
     with easy.posed_with(terms, {**effort, "excess": 1.0}, EXCESS_SCALE):
         for ratio in EFFORT_RATIOS:
@@ -225,6 +232,9 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
             if attempt.interrupted or not attempt.converged:
                 return Direct(steps, free, interrupted=attempt.interrupted)
             free = attempt.free
+            if last is not None and gap > max(FEASIBLE_GAP, EXCESS_STAYS * last):
+                break
+            last = gap
     if gap > FEASIBLE_GAP:
         report(f"  tightened guess: no point near the relaxed optimum meets the task's bounds "
                f"(excess left {gap:.3g} of their range)")
@@ -243,14 +253,16 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
     if feasible:  # else the task from the least-violation point, clipped
         free = attempt.free
     weights = problem.default_weights
-    scale = min(problem.objective_scale(weights),
-                TASK_SCALED / max(problem.objective(free, weights), 1e-300))
+    own, scale = problem.objective_scale(weights), None  # None: the problem's own
+    if sides_apply(problem):
+        scale = min(own, TASK_SCALED / max(problem.objective(free, weights), 1e-300))
     attempt = solve(problem, free, scale=scale)
     steps.append({**_record(1.0, "bounds", bounds, attempt), "step": "task",
                   "objective_scale": scale})
     report(f"  tightened guess, the task from "
            f"{'that point' if feasible else 'the least-violation point'} "
-           f"(objective scaled by {scale:.3g}): {_state(attempt.converged)} "
+           f"(objective scaled by {own if scale is None else scale:.3g}): "
+           f"{_state(attempt.converged)} "
            f"({attempt.iterations} iterations, objective {attempt.objective:.6g})")
     return Direct(steps, attempt.free if attempt.converged else free,
                   interrupted=attempt.interrupted,

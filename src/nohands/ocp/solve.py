@@ -21,7 +21,7 @@ import numpy as np
 from nohands import PINNED_ENV
 from nohands.errors import InputError
 from nohands.interrupts import stops_on_signal
-from nohands.ocp.attempt import Attempt, run_ipopt, with_metrics
+from nohands.ocp.attempt import Attempt, evaluated, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.coarse import REFINEMENT, CoarseOptimum, coarse_levels, coarse_optimum
 from nohands.ocp.continuation import (
@@ -162,7 +162,19 @@ class _Run:
 
     def _starts(self) -> list[tuple[str, int]]:
         solver = self.spec.solver
-        return start_strategies(solver.guess, solver.starts, solver.seed)
+        return start_strategies(self._first_start(), solver.starts, solver.seed)
+
+    def _first_start(self) -> str:
+        """The spec's guess, but the tightened start before the default path guess (no guess
+        named) where exact attempts run the sides loop and the task bounds a variable more
+        tightly than the relaxed task: from the path guess none of the seven thesis-2025
+        no-counter-steer turns converged (1000 iterations, 40-50 s each; docs/tasks.md,
+        "Infeasible tasks")."""
+        guess = self.spec.solver.guess
+        if (guess == "path" and "guess" not in dict(self.spec.options)
+                and sides_apply(self.problem) and self._tightened_pairs()):
+            return "tightened"
+        return guess
 
     def _rescue(self) -> list[tuple[str, int]]:
         """The starts tried when none of ``_starts`` converged and that were not starts
@@ -197,12 +209,19 @@ class _Run:
                             self._guess, self._finish, self.reporter, self._rescue(),
                             self._fallback, self._reached, self._stopped_short)
 
-    def _reached(self, strategy: str) -> Attempt | None:
-        """A continuation start's step at the task itself, if one converged: the start's
-        attempt (solving the task again from it can leave that optimum: a cold restart ended
-        0.66 % higher, and the sides loop starts from other sides)."""
+    def _reached(self, strategy: str, free: np.ndarray) -> Attempt | None:
+        """A continuation start's attempt: its step at the task itself, if one converged
+        (solving the task again from it can leave that optimum: a cold restart ended 0.66 %
+        higher, and the sides loop starts from other sides); if it stopped short, the point
+        it stopped at (``free``, clipped into the task's bounds) evaluated, not solved from:
+        from the least counter-steer of a one-joint no-counter-steer turn the task ran out
+        of its iterations (150; 1000 in 30 s under thesis-2025)."""
         found = self._continued.get(strategy)
-        return None if found is None else found.final
+        if found is None or not found.stopped_short:
+            return None if found is None else found.final
+        return evaluated(self.problem, free, self.spec.objective.weight_map,
+                         f"no solve: the {strategy} continuation's last point, clipped "
+                         "into the task's bounds")
 
     def _stopped_short(self) -> str | None:
         """Why no other rescue start and no fallback runs, if a continuation solved the easy

@@ -38,16 +38,18 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
                  finish: Callable[[Attempt], Attempt],
                  reporter, rescue: list[tuple[str, int]] = (),
                  fallback: bool | Callable[[], bool] = True,
-                 reached: Callable[[str], Attempt | None] = lambda strategy: None,
+                 reached: Callable[[str, np.ndarray], Attempt | None] =
+                 lambda strategy, free: None,
                  rescue_ends: Callable[[], str | None] = lambda: None
                  ) -> list[Attempt]:
     """One attempt per (strategy, seed) in ``starts``; ``guess`` makes the free vector of a
-    start (None: a rescue start that is not available), ``reached(strategy)`` an attempt
-    that already solved the same NLP, taken as the start's (a continuation's step at the
-    task; None: the start is solved), and ``finish`` adds metrics to an attempt. If none
-    converged, the ``rescue`` starts one by one until one converges or ``rescue_ends()``
-    gives a reason to stop, then (exact Hessian, if ``fallback``, or if ``fallback()``
-    once the rescue has run) the limited-memory fallback."""
+    start (None: a rescue start that is not available), ``reached(strategy, free)`` the
+    start's attempt where it is known without solving from ``free`` (a continuation's step
+    at the task, or the point a continuation stopped short at; None: the start is solved),
+    and ``finish`` adds metrics to an attempt. If none converged, the ``rescue`` starts one
+    by one until one converges or ``rescue_ends()`` gives a reason to stop, then (exact
+    Hessian, if ``fallback``, or if ``fallback()`` once the rescue has run) the
+    limited-memory fallback."""
     done, guesses = [], []
 
     def attempt_from(strategy: str, seed: int) -> Attempt | None:
@@ -59,7 +61,7 @@ def solve_starts(problem, starts: list[tuple[str, int]], weights: dict[str, floa
             reporter.stage(f"    no {strategy} guess: skipped")
             return None
         guesses.append(free)
-        solved = reached(strategy) or run_ipopt(problem, free, weights)
+        solved = reached(strategy, free) or run_ipopt(problem, free, weights)
         attempt = finish(replace(solved, strategy=strategy, seed=seed))
         reporter.stage(describe(attempt))
         done.append(attempt)
