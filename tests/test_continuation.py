@@ -217,6 +217,27 @@ def test_a_crosswind_reached_by_ramping_its_wind(data_path):
     assert result.outcome.objective == pytest.approx(steps[-1]["objective"], rel=1e-8)
 
 
+@pytest.mark.parametrize("task, profile, options, first", [
+    ("turn-no-countersteer", "thesis-2025", {}, "tightened"),  # sides loop, bounds of its own
+    ("turn-no-countersteer", "thesis-2025", {"guess": "path"}, "path"),  # a named guess wins
+    ("turn-no-countersteer", "default", {}, "path"),  # no sides loop
+    ("turn", "thesis-2025", {}, "path"),  # no bounds of its own
+])
+def test_the_first_start(data_path, task, profile, options, first):
+    """The tightened start comes before the default path guess only where exact attempts run
+    the sides loop on a task with bounds of its own (the path guess of no thesis-2025
+    no-counter-steer turn converged)."""
+    from nohands.ocp.solve import _Run
+    from nohands.spec import run_spec
+
+    run = _Run(run_spec({"model": "single-pin", "task": task, "profile": profile,
+                         "nodes": 20, **options}), QUIET)
+    run._build()
+    assert run._starts() == [(first, 0)]
+    if first == "tightened":  # not a rescue as well
+        assert "tightened" not in {strategy for strategy, _ in run._rescue()}
+
+
 def test_a_continuation_stopped_short_ends_the_rescue():
     """Once a continuation stopped short of the task (evidence that it has no solution),
     the rescue starts after it are not tried (the lifted one would solve nested models for
