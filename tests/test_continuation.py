@@ -177,13 +177,14 @@ def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
 
 @pytest.mark.slow
 def test_the_thesis_double_pin_turns_without_counter_steer(data_path):
-    """The plain command under thesis-2025 (250 nodes, about 3 min): the path guess fails,
-    the tightened start finds a point inside the task's bounds and the task converges from
-    it, above the free turn's optimum (17.340003, benchmarks/plain_matrix.md) and within the
-    bounds; the record keeps the objective scaling it ran with."""
+    """The plain command under thesis-2025 (250 nodes, about 3 min): the tightened start,
+    its first, finds a point inside the task's bounds and the task converges from it, above
+    the free turn's optimum (17.340003, benchmarks/plain_matrix.md) and within the bounds;
+    the record keeps the objective scaling it ran with."""
     result = solve("double-pin", "turn-no-countersteer", profile="thesis-2025", reporter=QUIET)
     assert result.converged, result.outcome.status_message
     start = next(s for s in result.starts if s["converged"])
+    assert start is result.starts[0]
     steps = start["tightened_from"]["steps"]
     assert start["strategy"] == "tightened" and steps[-1]["step"] == "task"
     assert start["objective_scale"] == steps[-1]["objective_scale"] < 1e4
