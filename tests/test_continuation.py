@@ -17,6 +17,7 @@ from nohands.ocp.continuation import (
     EFFORT_RATIOS,
     EXCESS_STAYS,
     FEASIBLE_GAP,
+    LEAST_MAX_ITER,
     MIN_STEP,
     bound_family,
     continue_task,
@@ -29,6 +30,17 @@ from nohands.units import kmh
 
 QUIET = Reporter(quiet=True)
 DEG = np.pi / 180
+
+
+class Limits(Reporter):
+    """A quiet reporter that keeps the iteration limit each progress line carried."""
+
+    def __init__(self):
+        super().__init__(quiet=True)
+        self.limits = set()
+
+    def iteration(self, count, objective, inf_pr, inf_du, limit=None):
+        self.limits.add(limit)
 
 
 def test_the_no_countersteer_turn_tightens_steer_yaw_and_x():
@@ -135,9 +147,11 @@ def test_a_one_joint_rider_has_no_turn_without_counter_steer(data_path):
     stays at the same excess (a counter-steer of about 0.5 deg) as the effort's weight falls
     by 1e4, so no third ratio is tried and the continuation stops short there without
     stepping; the start's attempt is that point, evaluated (no solve from it), and the
-    rescue ends."""
+    rescue ends. Each solve's progress carries its own iteration limit."""
+    reporter = Limits()
     result = solve("single-pin", "turn-no-countersteer", nodes=60, max_iter=150,
-                   reporter=QUIET)
+                   reporter=reporter)
+    assert reporter.limits == {150, LEAST_MAX_ITER}  # the path guess's, the steps'
     assert not result.converged
     found = next(s["tightened_from"] for s in result.starts if s.get("tightened_from"))
     least = [s for s in found["steps"] if s.get("step") == "least violation"]

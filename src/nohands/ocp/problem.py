@@ -123,6 +123,7 @@ class CollocationProblem:
         self._scale: float | None = None  # set by posed_with() for its block
         self._check_feasible()
         self.progress, self.stop_requested, self.iterations = progress, False, 0
+        self.iteration_limit: int | None = None  # the running solve's, set by run_once
         self.codegen: dict[str, float | bool] = {}
         if solver.backend == "opty":
             if wider := self.bounds_before_start():
@@ -205,7 +206,7 @@ class CollocationProblem:
         """IPOPT's per-iteration callback: report, count, and stop when asked to."""
         self.iterations = iter_count
         if self.progress is not None:
-            self.progress(iter_count, obj_value, inf_pr, inf_du)
+            self.progress(iter_count, obj_value, inf_pr, inf_du, self.iteration_limit)
         return not self.stop_requested
 
     # --- layout of the free vector -------------------------------------------------------

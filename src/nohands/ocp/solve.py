@@ -145,10 +145,11 @@ class _Run:
         if spec.previous is not None:
             self.previous = Solution.load(spec.previous)
 
-    def _iteration(self, count: int, objective: float, inf_pr: float, inf_du: float) -> None:
-        """IPOPT's progress, with the running attempt's iteration limit."""
-        self.reporter.iteration(count, objective, inf_pr, inf_du,
-                                limit=getattr(self.problem, "iteration_limit", None))
+    def _iteration(self, count: int, objective: float, inf_pr: float, inf_du: float,
+                   limit: int | None) -> None:
+        """IPOPT's progress, with the iteration limit of the problem being solved (the run's
+        own or a continuation step's)."""
+        self.reporter.iteration(count, objective, inf_pr, inf_du, limit=limit)
 
     def simulator(self):
         """The forward simulator (built on first use: it costs seconds)."""
