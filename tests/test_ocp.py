@@ -457,6 +457,8 @@ def test_kernels_pinned_unless_the_user_chose(chosen, seen):
     (("--speed", "-5"), "the speed must be positive"),
     (("--speed", "0"), "the speed must be positive"),
     (("--speed", "14", "--nodes", "1"), "at least 2 nodes"),
+    (("--speed", "14", "--nodes", "4"),  # IPOPT: too few degrees of freedom
+     "4 nodes are too few for task 'lane-switch': 77 constraints on 76 free variables"),
     (("--task", "turn", "--profile", "thesis-2025", "--nodes", "2"),
      "a thesis-2025 task needs at least 3 nodes"),
     (("--task", "turn", "--nodes", "20", "--ipopt", "tol=abc"),  # when the problem is posed

@@ -198,7 +198,8 @@ class ExactNLP(IpoptNLP):
         self._hess_structure, self._hess_slots = self._hessian_structure(functions)
         self._contributions = np.empty(len(self._hess_slots))
         self.lower_bound, self.upper_bound = problem.bound_arrays() if bounds is None else bounds
-        m_con = self._dynamics + self._splits + len(self._instance.values)
+        m_con = self.num_constraints = (self._dynamics + self._splits +
+                                        len(self._instance.values))
         super().__init__(n=self.num_free, m=m_con, lb=self.lower_bound,
                          ub=self.upper_bound, cl=np.zeros(m_con), cu=np.zeros(m_con))
 

@@ -142,6 +142,7 @@ class CollocationProblem:
             self.cost = self._objective()
             self.nlp = ExactNLP(self, functions)
             self.codegen["threads"] = self.nlp.threads
+        self._check_degrees_of_freedom()
         # IPOPT's options for this problem (run_ipopt sets the per-run ones over them)
         self.ipopt_options = (
             ("max_iter", solver.max_iter), ("tol", solver.tol), ("linear_solver", "mumps"),
@@ -441,6 +442,15 @@ class CollocationProblem:
         for name in self.final_state():
             if name not in self.state_names:
                 raise InputError(f"unknown state {name!r} in the final constraints")
+
+    def _check_degrees_of_freedom(self) -> None:
+        """Raise an InputError where the nodes leave fewer free variables than equality
+        constraints (IPOPT would stop at once: too few degrees of freedom)."""
+        free = int(np.count_nonzero(self.nlp.lower_bound < self.nlp.upper_bound))
+        if free < self.nlp.num_constraints:
+            raise InputError(f"{self.nodes} nodes are too few for task {self.task.name!r}: "
+                             f"{self.nlp.num_constraints} constraints on {free} free "
+                             "variables; use more nodes")
 
     def max_violation(self, free: np.ndarray) -> float:
         """Largest absolute violation of the collocation and instance constraints."""
