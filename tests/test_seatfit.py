@@ -48,7 +48,10 @@ def test_cli_and_bad_files(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["shift_factor"] == pytest.approx(5.0)
     bad = tmp_path / "bad.csv"
     bad.write_text("time,left_y\n0,1\n")
-    with pytest.raises(InputError, match="lacks the columns"):
+    with pytest.raises(InputError, match=r"^\S+bad.csv lacks the columns"):  # not wrapped
+        read_markers(bad)                                                # as non-numeric
+    bad.write_text("time,left_y,left_z,right_y,right_z\n0,1,2\n")
+    with pytest.raises(InputError, match=r"^\S+bad.csv, line 2: a short or long row"):
         read_markers(bad)
     assert main(["fit-seat", str(tmp_path / "none.csv")]) == 2
 

@@ -88,6 +88,8 @@ def read_markers(path: str | Path) -> dict[str, np.ndarray]:
                     raise InputError(f"{path}, line {reader.line_num}: a short or long row "
                                      f"(expected {len(reader.fieldnames)} values)")
                 rows.append([float(row[c]) for c in COLUMNS])
+    except InputError:
+        raise
     except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
         raise InputError(f"marker file {path} not found (or a folder)") from None
     except (ValueError, csv.Error) as exc:
