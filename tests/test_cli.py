@@ -34,6 +34,19 @@ def run(capsys, *argv):
      "the coarse guess needs at least 60 nodes"),
     (("solve", "--model", "single-pin", "--speed", "14", "--nodes", "20", "--backend", "opty",
       "--objective", "work"), "the work effort measure needs the exact backend"),
+    # a flag given twice: neither is dropped in silence
+    (("solve", "--speed", "14", "--speed", "20"), "argument --speed: given more than once"),
+    (("solve", "--speed=14", "--spe", "20"), "argument --speed: given more than once"),
+    (("solve", "--task", "turn", "--nodes", "20", "--nodes", "30"),
+     "argument --nodes: given more than once"),
+    (("stability", "--model", "single-pin", "--model", "double-pin"),
+     "argument --model: given more than once"),
+    (("reproduce", "table-3.1", "--workers", "1", "--workers", "2"),
+     "argument --workers: given more than once"),
+    (("solve", "--speed", "14", "--bound", "steer=0:1", "--bound", "steer=0:1.2"),
+     "--bound steer given twice (0:1 and 0:1.2)"),
+    (("solve", "--speed", "14", "--ipopt", "tol=1e-3", "--ipopt", "tol=1e-4"),
+     "--ipopt tol given twice (0.001 and 0.0001)"),
 ])
 def test_bad_input_is_one_line(capsys, data_path, argv, message):
     code, out, err = run(capsys, *argv)
@@ -101,3 +114,11 @@ def test_params_json(capsys, data_path):
     assert set(record["joints"]) == {"seat", "torso", "neck"}
     assert record["joint_damping"] == {"seat": 12.0, "torso": 12.0, "neck": 12.0}
     assert record["torque_gain"] == 2.0
+
+
+def test_a_repeated_option_of_the_same_value_is_one():
+    from nohands.cli import _bounds, _ipopt_options
+
+    assert _ipopt_options(["tol=1e-3", "max_iter=5", "tol=0.001", "mu_strategy=adaptive"]) == (
+        ("tol", 0.001), ("max_iter", 5), ("mu_strategy", "adaptive"))
+    assert _bounds(["steer=0:1", "steer=0:1"]) == {"steer": (0.0, 1.0)}

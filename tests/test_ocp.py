@@ -474,8 +474,8 @@ def test_kernels_pinned_unless_the_user_chose(chosen, seen):
      "use the exact backend"),
 ])
 def test_bad_solve_input(data_path, capsys, tmp_path, argv, message):
-    code = main(["solve", "--model", "single-pin", *argv, "--out", str(tmp_path / "r"),
-                 "--quiet"])
+    model = () if "--model" in argv else ("--model", "single-pin")
+    code = main(["solve", *model, *argv, "--out", str(tmp_path / "r"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0], err
 

@@ -30,8 +30,32 @@ from nohands.units import KINDS, parse_quantity, to_kmh, unit_names
 __all__ = ["build_parser", "main", "reference"]
 
 
+class _Once(argparse.Action):
+    """A flag that takes a value once: given again, it is an error, not the last one kept
+    (``--speed 14 --speed 20``)."""
+
+    def given(self, namespace) -> None:
+        """Note this flag given in ``namespace`` (one parse); raise if it was already."""
+        if getattr(self, "_namespace", None) is namespace:
+            raise argparse.ArgumentError(self, "given more than once")
+        self._namespace = namespace
+
+
+class _Store(_Once):
+    """argparse's ``store``, once."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        self.given(namespace)
+        setattr(namespace, self.dest, values)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit status 2."""
+    """argparse with one-line errors and exit status 2; a flag's value given once."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        for name in (None, "store"):
+            self.register("action", name, _Store)
 
     def error(self, message: str) -> None:
         raise InputError(message)
@@ -59,7 +83,7 @@ def _checked_quantity(text: str, kind: str, bare: str | None = None,
     return given
 
 
-class _Quantity(argparse.Action):
+class _Quantity(_Once):
     """A flag that takes a quantity with a unit (``14km/h``, ``30deg``; see
     ``nohands.units``): stores it in SI; a bare number is in ``bare`` (default SI), noted in
     ``namespace.assumed_units`` when that is not SI."""
@@ -70,6 +94,7 @@ class _Quantity(argparse.Action):
         self.kind, self.bare, self.limit = kind, bare, limit
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:
+        self.given(namespace)
         try:
             given = _checked_quantity(values, self.kind, self.bare, self.limit)
         except InputError as exc:
@@ -785,25 +810,32 @@ def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
             raise InputError(f"bound {item!r}: both ends must be finite numbers")
         if ends[0] > ends[1]:
             raise InputError(f"infeasible bound {item!r}: lower above upper")
+        if bounds.get(name, ends) != ends:
+            raise InputError(f"--bound {name} given twice ({bounds[name][0]:g}:"
+                             f"{bounds[name][1]:g} and {ends[0]:g}:{ends[1]:g})")
         bounds[name] = ends
     return bounds
 
 
 def _ipopt_options(items: list[str]) -> tuple[tuple[str, object], ...]:
-    options = []
+    """``KEY=VALUE`` items, each value an int, else a float, else text; one key given twice
+    with two values is an error."""
+    options: dict[str, object] = {}
     for item in items:
-        key, sep, value = item.partition("=")
+        key, sep, text = item.partition("=")
         if not sep or not key:
             raise InputError(f"malformed IPOPT option {item!r}; expected KEY=VALUE")
+        value = text
         for kind in (int, float):
             try:
-                options.append((key, kind(value)))
+                value = kind(text)
                 break
             except ValueError:
                 continue
-        else:
-            options.append((key, value))
-    return tuple(options)
+        if key in options and str(options[key]) != str(value) and options[key] != value:
+            raise InputError(f"--ipopt {key} given twice ({options[key]} and {value})")
+        options[key] = value
+    return tuple(options.items())
 
 
 def solve_options(args) -> dict:
