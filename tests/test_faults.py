@@ -4,6 +4,7 @@ never a solve. See the issue "Users and faults" (items 6 and 7)."""
 from __future__ import annotations
 
 import json
+import re
 import sqlite3
 import sys
 import time
@@ -338,6 +339,27 @@ STUDY_TOML = [
     'colour = 1\n[grid]\nspeed = [12]', '[grid]\nspeed = [12]\n[settings]\nspring = "stiff"',
     '[grid]\nspeed = [12]\n[settings]\nmax_iter = 1e12', '[grid]\nmodel = [5]',
 ]
+
+
+@pytest.mark.parametrize("text, message", [
+    # a key in both tables: the settings' value would be dropped for the grid's
+    ('[grid]\nmodel = ["single-pin"]\n[settings]\nmodel = "double-pin"\nspeed = 14',
+     "gives model in both [grid] and [settings]"),
+    ('[grid]\nset.c = [0.05]\n[settings]\nset = {c = 0.06}\nspeed = 14',
+     "gives set.c in both [grid] and [settings]"),
+    # checked as the case's solve poses it, before anything runs (were failed cases)
+    ('[grid]\nspeed = [14]\n[settings]\nbounds = {steer = [1]}',
+     "bound 'steer' must be [lower, upper]"),
+    ('[grid]\nspeed = [14]\n[settings]\nbounds = {steer = [1, 0]}', "infeasible bound"),
+    ('[grid]\nspeed = [14]\n[settings]\nrms = -1', "the target RMS must be positive"),
+    ('[grid]\nspeed = [14]\n[settings]\nguess = "previous"', "needs a stored solution"),
+    ('[grid]\nmodel = ["single-pin"]', "needs a speed or a duration"),
+])
+def test_study_cases_are_checked_up_front(tmp_path, text, message):
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=re.escape(message)):
+        load_study(path)
 
 
 @pytest.mark.parametrize("text", STUDY_TOML)

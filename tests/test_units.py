@@ -227,8 +227,8 @@ def test_km_h_studies_keep_their_case_ids():
     m_s = make_study("s", {"speed": [14]})
     assert case_options(m_s.cases[0])["speed"] == 14.0
     assert case_id(m_s.cases[0]) != case_id(km_h.cases[0])
-    no_speed = [make_study("s", {"model": ["single-pin"]}, speed_unit=u).cases[0]
-                for u in ("m/s", "km/h")]
+    no_speed = [make_study("s", {"model": ["single-pin"]}, {"task": "turn"},
+                           speed_unit=u).cases[0] for u in ("m/s", "km/h")]
     assert case_id(no_speed[0]) == case_id(no_speed[1])  # no speed: the unit plays no part
 
 

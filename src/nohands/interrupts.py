@@ -56,8 +56,11 @@ def _request_stop(signum, frame) -> None:
             return
         raise KeyboardInterrupt
     _RECEIVED.set()
-    print("nohands: stopping at the next safe point (interrupt again to stop at once)",
-          file=sys.stderr, flush=True)
+    # one write with its newline: a process killed after it leaves no line unended (a
+    # sweep's workers and the sweep share stderr)
+    sys.stderr.write("nohands: stopping at the next safe point (interrupt again to stop at "
+                     "once)\n")
+    sys.stderr.flush()
 
 
 @contextlib.contextmanager

@@ -259,8 +259,7 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
     """A study from a grid (key -> non-empty list of values; equal values count once), shared
     settings and overrides; every case's options are checked before anything runs. Values are
     SI numbers or strings with units; bare speeds are in ``speed_unit`` (m/s or km/h)."""
-    from nohands.parameters import check_overrides
-    from nohands.spec import _checked_options
+    from nohands.spec import _checked_options, run_spec
 
     grid, settings = _checked_study(name, grid, settings, overrides, store, speed_unit)
     where = f"study {name!r}"
@@ -269,6 +268,10 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
         return {k: _read_units(k, v, speed_unit, where) for k, v in table.items()}
 
     settings = read(_split_set(settings, where))
+    if both := sorted(set(grid) & set(settings)):
+        raise InputError(f"{where} gives {', '.join(both)} in both [grid] and [settings]: "
+                         "give each key in one of them (an [[override]] sets it for some "
+                         "cases)")
     overrides = [{**read(_split_set({k: v for k, v in o.items() if k != "when"}, where)),
                   **({"when": read(_split_set(o["when"], where))} if "when" in o else {})}
                  for o in overrides or []]
@@ -292,8 +295,7 @@ def make_study(name: str, grid: dict, settings: dict | None = None,
         case["speed_unit"] = speed_unit
         try:
             options = case_options(case)
-            _checked_options(options)
-            check_overrides(options["set"])
+            run_spec(options)  # as the case's solve will pose it
             if options["speed"] is None and case["speed"] is not None:  # a label: a speed too
                 _checked_options({"speed": _speed_si(case)})
         except InputError as exc:
