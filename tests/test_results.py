@@ -234,3 +234,38 @@ def test_other_json_schemas(tmp_path, capsys, data_path):
     assert record["schema"] == "nohands.fit-seat/1" and record["inputs"]["markers"] == str(
         markers)
     assert record["shift_factor"] == pytest.approx(5.0)
+
+
+def test_effort_and_objective_are_two_columns_and_export(tmp_path, capsys):
+    """The spec's effort measure (its ``objective``) is the flat rows' ``effort``, beside the
+    optimum's ``objective``: a failed case's row held the text 'torque' there, a finished
+    one's a number, and Parquet refused the mixed column (ArrowTypeError, a traceback)."""
+    import pyarrow.parquet as pq
+
+    cases = {cid: ({**spec, "objective": "torque"}, status, energy)
+             for cid, (spec, status, energy) in CASES.items()}
+    store = fake_store(tmp_path / "store", cases=cases)
+    rows = {row["id"]: row for row in load_rows(store.root)}
+    assert rows["a"]["objective"] == 1.5 and "objective" not in rows["c"]
+    assert {row["effort"] for row in rows.values()} == {"torque"}
+    assert ids(store, "effort = 'torque'") == ["a", "b", "c", "d"]
+    assert ids(store, "objective > 1") == ["a", "b"]
+    out = tmp_path / "rows.parquet"
+    assert main(["results", str(store.root), "--parquet", str(out)]) == 0
+    table = pq.read_table(out).to_pylist()
+    assert [r["objective"] for r in table] == [1.5, 1.5, None, None]
+    mixed = {**cases, "e": ({**cases["a"][0], "speed": "fast"}, "failed", None)}
+    other = fake_store(tmp_path / "mixed", cases=mixed)  # numbers and text: text
+    assert main(["results", str(other.root), "--parquet", str(out)]) == 0
+    assert [r["speed"] for r in pq.read_table(out).to_pylist()][-2:] == ["16", "fast"]
+
+
+def test_an_export_that_cannot_be_written_is_one_line(tmp_path, capsys):
+    """/proc takes no new file; as root it passes the up-front check (writable), and the
+    write itself failed with a traceback."""
+    store = fake_store(tmp_path / "store")
+    for flag, name in (("--csv", "t.csv"), ("--parquet", "t.parquet")):
+        assert main(["results", str(store.root), flag, f"/proc/nohands-{name}"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(
+            f"nohands: error: cannot write /proc/nohands-{name}"), err

@@ -58,6 +58,8 @@ def open_store(target: str | Path) -> tuple[Store, str | None]:
 _COLUMNS = ("id", "study", "status", "attempts", "run", "error")  # the table's own columns
 # later keys win in flatten: first here
 _JSON = ("verification", "metrics", "outcome", "timings", "spec")
+# spec keys that a flat row names otherwise: the outcome's objective is the optimum's value
+SPEC_RENAMED = {"objective": "effort"}
 _TOKEN = re.compile(r"""\s*(?:(?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)
     |'(?P<single>[^']*)'|"(?P<double>[^"]*)"
     |(?P<extract>json_extract\s*\(\s*(?P<column>\w+)\s*,\s*'\$\.(?P<key>\w+)'\s*\))
@@ -69,8 +71,8 @@ def _known_keys() -> set[str]:
     from nohands.ocp.solution import SUMMARY_KEYS, Outcome
     from nohands.spec import OPTIONS
 
-    return ({*COLUMNS, *_COLUMNS, "ipopt_status", *SUMMARY_KEYS, *(o.key for o in OPTIONS)}
-            | {f for f in Outcome.__dataclass_fields__})
+    return ({*COLUMNS, *_COLUMNS, "ipopt_status", *SUMMARY_KEYS, *(o.key for o in OPTIONS),
+             *SPEC_RENAMED.values()} | {f for f in Outcome.__dataclass_fields__})
 
 
 def _tokens(text: str) -> list[tuple[str, object]]:
@@ -128,12 +130,17 @@ def _sql_name(name, params: list) -> str:
     if name == "ipopt_status":  # the outcome's status (flatten keeps the case's as status)
         params.append('$."status"')
         return f"json_extract({_json_of('outcome')}, ?)"
+    spec_key = {flat: key for key, flat in SPEC_RENAMED.items()}.get(name)
+    if spec_key is not None:
+        params.append(f'$."{spec_key}"')
+        return f"json_extract({_json_of('spec')}, ?)"
     known = _known_keys()
     if name not in known:
         raise InputError(f"--where: unknown column {name!r}; known: "
                          f"{', '.join(sorted(known))}")
-    params.extend(f'$."{name}"' for _ in _JSON)
-    return "COALESCE(" + ", ".join(f"json_extract({_json_of(c)}, ?)" for c in _JSON) + ")"
+    columns = [c for c in _JSON if c != "spec" or name not in SPEC_RENAMED]
+    params.extend(f'$."{name}"' for _ in columns)
+    return "COALESCE(" + ", ".join(f"json_extract({_json_of(c)}, ?)" for c in columns) + ")"
 
 
 def parse_where(text: str) -> tuple[str, tuple]:
@@ -185,10 +192,11 @@ def parse_where(text: str) -> tuple[str, tuple]:
 
 def flatten(row: dict) -> dict:
     """One flat record: case keys, status and metrics side by side (the case's own columns
-    win: the outcome's IPOPT ``status`` is ``ipopt_status``)."""
+    win: the outcome's IPOPT ``status`` is ``ipopt_status``; the spec's effort measure,
+    ``objective`` there, is ``effort``, beside the optimum's ``objective``)."""
     own = {key: row[key] for key in _COLUMNS}
     flat = dict(own)
-    flat.update(row["spec"] or {})
+    flat.update({SPEC_RENAMED.get(k, k): v for k, v in (row["spec"] or {}).items()})
     for column in ("timings", "outcome", "metrics", "verification"):
         flat.update({k: v for k, v in (row.get(column) or {}).items()
                      if isinstance(v, (int, float, str, bool)) or v is None})
@@ -349,24 +357,37 @@ def run_inputs(spec) -> dict:
 
 def export_table(rows: list[dict], csv_path: str | None = None,
                  parquet_path: str | None = None) -> Path:
-    """Write rows to CSV or Parquet (all columns)."""
+    """Write rows to CSV or Parquet (all columns; in Parquet a column whose values are of
+    more than one kind, numbers and text, is text)."""
     columns = list(dict.fromkeys(k for row in rows for k in row))
-    if csv_path:
-        path = Path(csv_path)
+    path = Path(csv_path or parquet_path)
+    try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(rows)
-        return path
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+        if csv_path:
+            with path.open("w", newline="") as handle:
+                writer = csv.DictWriter(handle, fieldnames=columns)
+                writer.writeheader()
+                writer.writerows(rows)
+            return path
+        import pyarrow as pa
+        import pyarrow.parquet as pq
 
-    path = Path(parquet_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    table = pa.Table.from_pylist([{c: row.get(c) for c in columns} for row in rows])
-    pq.write_table(table, path)
+        mixed = {c for c in columns if len({_kind(row.get(c)) for row in rows} - {None}) > 1}
+        table = pa.Table.from_pylist([{c: str(row[c]) if c in mixed and row.get(c) is not None
+                                       else row.get(c) for c in columns} for row in rows])
+        pq.write_table(table, path)
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
     return path
+
+
+def _kind(value) -> str | None:
+    """A value's kind for a Parquet column: number (int or float), or its type's name."""
+    if value is None:
+        return None
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return "number"
+    return type(value).__name__
 
 
 def print_table(rows: list[dict], columns=None, count: bool = True) -> None:
