@@ -169,6 +169,12 @@ def test_thesis_profile_takes_overrides(data_path, model):
     ({"IBxz": 2.0}, "impossible inertia of body B"),
     ({"IRyy": 0.5}, "impossible wheel inertia"),
     ({"zH": 0.1}, "not above the ground"),
+    # huge numbers: typos, and the model's numbers would overflow (were accepted)
+    ({"c": 1e300}, "design parameter c must be within +-100 m, got 1e+300"),
+    ({"mB": 2e4}, "design parameter mB must be within +-10000 kg, got 20000"),
+    ({"IBxz": -2e4}, "design parameter IBxz must be within +-10000 kg m^2"),
+    ({"seat.k": 1e7}, "design parameter seat.k must be within +-1e+06 N m/rad"),
+    ({"seat.c": 1e7}, "design parameter seat.c must be within +-1e+06 N m s/rad"),
 ])
 def test_bad_overrides_are_one_line_errors(data_path, overrides, message):
     with pytest.raises(InputError) as error:

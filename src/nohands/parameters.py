@@ -351,6 +351,10 @@ def _design_parameters() -> dict[str, DesignParameter]:
 
 
 DESIGN_PARAMETERS = _design_parameters()
+# The largest magnitude of an override, by its SI unit: beyond it a number is surely a typo
+# (a bicycle 100 m long, a 10 t frame), and the model's numbers would overflow.
+DESIGN_MAGNITUDES = {"m": 100.0, "rad": 2 * math.pi, "kg": 1e4, "kg m^2": 1e4,
+                     "N m/rad": 1e6, "N m s/rad": 1e6}
 
 
 def override_value(name: str, value) -> float:
@@ -403,6 +407,10 @@ def check_overrides(overrides: Mapping | None) -> tuple[tuple[str, float], ...]:
         number = override_value(name, value)
         if not math.isfinite(number):
             raise InputError(f"design parameter {name} must be finite, got {number!r}")
+        unit = DESIGN_PARAMETERS[name].unit
+        if abs(number) > DESIGN_MAGNITUDES[unit]:
+            raise InputError(f"design parameter {name} must be within "
+                             f"+-{DESIGN_MAGNITUDES[unit]:g} {unit}, got {number:g}")
         if DESIGN_PARAMETERS[name].positive and not number > 0:
             raise InputError(f"design parameter {name} ({DESIGN_PARAMETERS[name].description})"
                              f" must be positive, got {number:g}")
