@@ -1,10 +1,13 @@
 """Metrics against hand-computed values on synthetic trajectories, and path geometry."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from nohands.config import PathSpec, WindSpec
+from nohands.errors import InputError
 from nohands.ocp.metrics import trajectory_metrics
 from nohands.ocp.paths import make_path
 from nohands.ocp.tasks import wind_force
@@ -124,3 +127,50 @@ def test_thesis_crosswind():
     assert force[0] == pytest.approx(-41.6, abs=0.05)
     assert wind_force(WindSpec(), np.array([0.05]))[0] == pytest.approx(0.0, abs=0.2)
     assert force.max() == pytest.approx(108.5, abs=0.5)
+
+
+def test_wind_expressions():
+    """An expression in t: numbers, operators and the listed functions, as numpy evaluates
+    them; a constant expression is one force at every time."""
+    times = np.linspace(0.0, 2.0, 5)
+    force = wind_force(WindSpec(kind="expression", expression="50*sin(t) + 2**3 - e"), times)
+    np.testing.assert_allclose(force, 50 * np.sin(times) + 8 - np.e)
+    step = wind_force(WindSpec(kind="expression", expression="max(20*step(t - 1), 5)",
+                               scale=2.0), times)
+    np.testing.assert_allclose(step, [10, 10, 40, 40, 40])
+    np.testing.assert_allclose(wind_force(WindSpec(kind="expression", expression="3"), times),
+                               3.0)
+
+
+@pytest.mark.parametrize("expression, message", [
+    # not Python's eval: no other name, attribute, subscript or call (was sympify's eval)
+    ('__import__("os").system("true")', "a call of anything but a named function"),
+    ('__import__("os")', "unknown name '__import__'"),
+    ("t.__class__", "attribute is not allowed"),
+    ("(lambda: 1)()", "a call of anything but a named function"),
+    ("[t][0]", "subscript is not allowed"),
+    ("import os", "invalid syntax"),
+    ("sin(t, out=t)", "a call of anything but a named function"),
+    ("'a' * 3", "'a' is not a number"),
+    ("x + t", "unknown name 'x'"),
+    ("9**9**9", "Numerical result out of range"),  # floats: at once, not forever
+    ("sin + 1", "unsupported operand"),
+])
+def test_bad_wind_expressions_are_one_line(expression, message):
+    with pytest.raises(InputError, match=re.escape(message)) as error:
+        wind_force(WindSpec(kind="expression", expression=expression), np.linspace(0, 1, 3))
+    assert "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize("wind, message", [
+    (WindSpec(kind="expression", expression="t**1e6"),
+     "the wind force at t = 2 s must be a finite number, got inf"),
+    (WindSpec(kind="expression", expression="log(t - 1)"),
+     "the wind force at t = 0 s must be a finite number, got nan"),
+    (WindSpec(kind="constant", value=1e300), "must be at most 100000 N, got 1e+300"),
+    (WindSpec(scale=1e4), "must be at most 100000 N"),
+])
+def test_a_wind_force_beyond_limits_is_refused(wind, message):
+    """Were a hang (IPOPT on inf forces) or a traceback (a root finder on 1e300 N)."""
+    with pytest.raises(InputError, match=re.escape(message)):
+        wind_force(wind, np.linspace(0.0, 2.0, 3))

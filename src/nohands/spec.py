@@ -41,6 +41,7 @@ LIMITS = {
     "nodes": (None, 20_000, ""),
     "spring": (-1e4, 1e4, "N m/rad"),
     "shift_factor": (None, 1e3, "rad/m"),
+    "wind": (None, 1e5, "N"),  # a task's lateral force, at any time (the thesis': ~100 N)
     "rms": (None, 100.0, "m"),
     "tracking_weight": (None, 1e12, ""),
     "starts": (1, 1000, ""),

@@ -7,6 +7,7 @@ length over the speed unless given; the default is 50 nodes per second.
 """
 from __future__ import annotations
 
+import ast
 import math
 import tomllib
 from dataclasses import fields as fields_of
@@ -18,6 +19,7 @@ import numpy as np
 from nohands.config import PathSpec, TaskSpec, WindSpec
 from nohands.errors import InputError
 from nohands.ocp.paths import make_path
+from nohands.spec import check_limit
 
 __all__ = ["TASK_NAMES", "default_bounds", "load_task", "make_task", "wind_force"]
 
@@ -171,6 +173,8 @@ def _wind(wind: dict) -> WindSpec:
             and math.isfinite(value))
         if not ok:
             raise InputError(f"wind {key} has a wrong type of value: {value!r}")
+    if wind.get("kind") == "expression":
+        wind_expression(wind.get("expression", ""))
     return WindSpec(**wind)
 
 
@@ -250,7 +254,8 @@ def default_bounds(task: TaskSpec, variables, profile: dict | None = None
 
 
 def wind_force(wind: WindSpec | None, times: np.ndarray) -> np.ndarray:
-    """Lateral force [N] at ``times`` [s] (zero without wind)."""
+    """Lateral force [N] at ``times`` [s] (zero without wind); a force that is not finite or
+    above ``LIMITS["wind"]`` is an InputError."""
     times = np.asarray(times, dtype=float)
     if wind is None:
         return np.zeros_like(times)
@@ -261,15 +266,59 @@ def wind_force(wind: WindSpec | None, times: np.ndarray) -> np.ndarray:
     elif wind.kind == "constant":
         force = np.full_like(times, wind.value)
     else:
-        import sympy as sm
+        force = wind_expression(wind.expression)(times)
+    force = wind.scale * force
+    worst = int(np.argmax(np.where(np.isfinite(force), np.abs(force), np.inf)))
+    check_limit("wind", float(abs(force[worst])),
+                f"the wind force at t = {times[worst]:g} s")
+    return force
 
-        t = sm.Symbol("t")
-        try:
-            expr = sm.sympify(wind.expression, locals={"t": t})
-        except (sm.SympifyError, SyntaxError, TypeError) as exc:
-            raise InputError(f"wind expression {wind.expression!r} is not valid: {exc}"
-                             ) from None
-        if expr.free_symbols - {t}:
-            raise InputError(f"wind expression {wind.expression!r} may only use t")
-        force = np.broadcast_to(sm.lambdify(t, expr, "numpy")(times), times.shape)
-    return wind.scale * np.asarray(force, dtype=float)
+
+# A wind expression's names besides t: numpy's functions and constants (docs/tasks.md)
+EXPRESSION_NAMES = {
+    **{name: getattr(np, name) for name in ("sin", "cos", "tan", "sinh", "cosh", "tanh",
+                                            "exp", "log", "sqrt", "abs", "sign", "floor")},
+    "asin": np.arcsin, "acos": np.arccos, "atan": np.arctan, "atan2": np.arctan2,
+    "ceil": np.ceil, "min": np.minimum, "max": np.maximum,
+    "step": lambda x: np.heaviside(x, 1.0), "pi": np.pi, "e": np.e}
+_OPERATORS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.Mod, ast.USub, ast.UAdd)
+
+
+def wind_expression(text: str):
+    """The function of t [s] (numpy arrays) that ``text`` writes: numbers, t, ``+ - * / **
+    %``, parentheses and ``EXPRESSION_NAMES``, nothing else (no attribute, no other name: it
+    is not Python's ``eval`` of any text). Numbers are floats (``9**9**9`` overflows at once
+    instead of taking forever)."""
+    def invalid(why: str) -> InputError:
+        return InputError(f"wind expression {text!r} is not valid: {why}; it takes numbers, "
+                          f"t, + - * / ** %, parentheses and {', '.join(EXPRESSION_NAMES)}")
+
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise invalid(exc.msg) from None
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+                raise invalid(f"{node.value!r} is not a number")
+            node.value = float(node.value)
+        elif isinstance(node, ast.Name):
+            if node.id != "t" and node.id not in EXPRESSION_NAMES:
+                raise invalid(f"unknown name {node.id!r}")
+        elif isinstance(node, ast.Call):
+            if not isinstance(node.func, ast.Name) or node.keywords:
+                raise invalid("a call of anything but a named function")
+        elif not isinstance(node, (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Load,
+                                   *_OPERATORS)):
+            raise invalid(f"{type(node).__name__.lower()} is not allowed")
+    code = compile(tree, "<wind expression>", "eval")
+
+    def force(times: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            try:
+                value = eval(code, {"__builtins__": {}}, {**EXPRESSION_NAMES, "t": times})
+                return np.broadcast_to(np.asarray(value, dtype=float), np.shape(times)).copy()
+            except (ArithmeticError, TypeError, ValueError) as exc:
+                raise invalid(str(exc)) from None
+
+    return force
