@@ -1,6 +1,8 @@
 """Stability of the Browser with Jason against the thesis (Fig. 1.3) and physical limits."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,17 @@ def test_model_without_rider(data_path):
         stability("single-pin", rider=None)
     assert ModelSpec(rider=None).name == "bicycle"
     assert parse_model("rigid").actuated == ()
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"speeds": [1.0, float("inf")]}, "at least two finite non-negative values"),  # LinAlgError
+    ({"speeds": "abc"}, "speeds must be numbers (m/s), got 'abc'"),  # a ValueError
+    ({"speeds": [[1.0, 2.0]]}, "at least two finite non-negative values"),
+    ({"speeds": [0.0, 1e9]}, "the largest speed must be at most 100 m/s"),
+    ({"steer_stiffness": float("nan")}, "the steer stiffness must be a finite number"),
+    ({"steer_damping": 1e9}, "the steer damping must be at most 10000 N m s/rad"),
+])
+def test_bad_stability_input_is_an_input_error(options, message):
+    """Checked before the model is built (no rider, no data needed)."""
+    with pytest.raises(InputError, match=re.escape(message)):
+        stability("rigid", rider=None, **options)

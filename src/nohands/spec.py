@@ -40,6 +40,7 @@ LIMITS = {
     "duration": (None, 400.0, "s"),
     "nodes": (None, 20_000, ""),
     "spring": (-1e4, 1e4, "N m/rad"),
+    "damping": (-1e4, 1e4, "N m s/rad"),  # the steer's (nohands.stability)
     "shift_factor": (None, 1e3, "rad/m"),
     "wind": (None, 1e5, "N"),  # a task's lateral force, at any time (the thesis': ~100 N)
     "rms": (None, 100.0, "m"),

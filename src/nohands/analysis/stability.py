@@ -22,6 +22,7 @@ from scipy.optimize import brentq, linear_sum_assignment
 from nohands.analysis.configuration import Constraints
 from nohands.analysis.simulate import casadi_equations, constant_values
 from nohands.errors import InputError
+from nohands.spec import check_limit
 
 __all__ = ["OSCILLATORY", "Linearization", "StabilityResult", "coupled_states",
            "eigenvalues_vs_speed", "name_modes", "stability"]
@@ -285,6 +286,22 @@ def _stable_bands(linearization: Linearization, speeds: np.ndarray, crossings: l
     return [tuple(b) for b in bands]
 
 
+def _speeds(speeds) -> np.ndarray:
+    """``stability``'s speeds [m/s] checked: 0..10 in 0.1 steps if None."""
+    if speeds is None:
+        return np.linspace(0.0, 10.0, 101)
+    try:
+        speeds = np.asarray(speeds, float)
+    except (TypeError, ValueError):
+        raise InputError(f"speeds must be numbers (m/s), got {speeds!r}") from None
+    if speeds.ndim != 1 or speeds.size < 2 or not np.all(np.isfinite(speeds)) or np.any(
+            speeds < 0):
+        raise InputError("speeds must be at least two finite non-negative values (m/s)")
+    check_limit("speeds", speeds.size, "the number of speeds")
+    check_limit("speed", float(speeds.max()), "the largest speed")
+    return speeds
+
+
 def stability(model: str = "rigid", bicycle: str = "Browser", rider: str | None = "Jason",
               profile: str = "default", speeds=None, steer_stiffness: float = 0.0,
               steer_damping: float = 0.0, set: dict | None = None) -> StabilityResult:
@@ -302,6 +319,9 @@ def stability(model: str = "rigid", bicycle: str = "Browser", rider: str | None 
 
     if rider is None and model != "rigid":
         raise InputError(f"model {model!r} needs a rider; use --model rigid with --rider none")
+    speeds = _speeds(speeds)
+    check_limit("spring", steer_stiffness, "the steer stiffness")
+    check_limit("damping", steer_damping, "the steer damping")
     spec = ModelSpec(rider=None if rider is None else parse_model(model))
     parameters = load_parameters(bicycle, rider, profile, spec.rider,
                                  overrides=set).with_steer_spring(steer_stiffness,
@@ -311,9 +331,6 @@ def stability(model: str = "rigid", bicycle: str = "Browser", rider: str | None 
     built = build_model(spec)
     linearization = Linearization(built, built.values(parameters),
                                   parameters.benchmark["lam"])
-    speeds = np.linspace(0.0, 10.0, 101) if speeds is None else np.asarray(speeds, float)
-    if speeds.ndim != 1 or speeds.size < 2 or np.any(speeds < 0):
-        raise InputError("speeds must be at least two non-negative values (m/s)")
     labels = {"model": spec.name, "bicycle": bicycle, "rider": rider, "profile": profile,
               "steer_stiffness": steer_stiffness}
     if parameters.overrides:
