@@ -209,6 +209,7 @@ def test_handlebar_reversed_turns_can_be_stable(data_path):
     ({"speed": "5"}, "must be a number"),
     ({"speed": 5.0, "posture": "slumped"}, "unknown posture"),
     ({"speed": 5.0, "joint_coordinates": {"seat_lean": 0.1}}, "no rider coordinate"),
+    ({"speed": 1e9}, "speed must be at most 100 m/s"),  # was a search, then no turn found
 ])
 def test_bad_input(data_path, kwargs, message):
     with pytest.raises(InputError, match=message):
@@ -224,6 +225,12 @@ def test_bad_model_and_family_input(five_degrees):
         steady_turn_family(five_degrees, speeds=(1.0, 2.0))
     with pytest.raises(InputError, match="low < high"):
         steady_turn_family(five_degrees, speeds=(7.0, 2.0))
+    with pytest.raises(InputError, match="must be two numbers"):  # was a ValueError
+        steady_turn_family(five_degrees, speeds=("slow", 9.0))
+    with pytest.raises(InputError, match="top must be at most 100 m/s"):
+        steady_turn_family(five_degrees, speeds=(1.0, 1e9))
+    with pytest.raises(InputError, match="max_points must be at most 100000"):  # no end
+        steady_turn_family(five_degrees, speeds=(1.0, 9.0), step=1e-9, max_points=10**9)
 
 
 def test_cli_turn_and_family(data_path, capsys, tmp_path):

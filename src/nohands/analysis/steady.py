@@ -30,6 +30,7 @@ import numpy as np
 from nohands.analysis.configuration import Constraints, complex_jacobian
 from nohands.analysis.simulate import constant_values, numpy_equations
 from nohands.errors import ComputationError, InputError
+from nohands.spec import LIMITS, check_limit
 
 __all__ = ["IGNORABLE", "POSTURES", "SteadyTurn", "SteadyTurnFamily", "TurnEquations",
            "steady_turn", "steady_turn_family"]
@@ -343,6 +344,8 @@ def _checked(given: dict[str, float | None], hands_free: bool) -> dict[str, floa
                          f"radius (given: {named})")
     if values.get("speed", 1.0) <= 0:
         raise InputError(f"speed must be positive, got {values['speed']:g} m/s")
+    if "speed" in values:
+        check_limit("speed", values["speed"], "speed")
     if values.get("radius", 1.0) <= 0:
         raise InputError(f"radius must be positive, got {values['radius']:g} m")
     if abs(values.get("lean", 0.0)) >= math.pi / 2:
@@ -576,14 +579,20 @@ def steady_turn_family(start: SteadyTurn, speeds: tuple[float, float] = (0.0, 10
     """
     if not start.hands_free:
         raise InputError("families are traced hands-free; start from a hands-free turn")
-    low, high = (float(s) for s in speeds)
+    try:
+        low, high = (float(s) for s in speeds)
+    except (TypeError, ValueError):
+        raise InputError(f"speed range {speeds!r} must be two numbers (m/s)") from None
     if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
         raise InputError(f"speed range {speeds!r} needs 0 <= low < high (m/s)")
+    check_limit("speed", high, "the speed range's top")
     if not low <= start.speed <= high:
         raise InputError(f"the start's speed {start.speed:.4g} m/s is outside {low:g}..{high:g}"
                          " m/s")
     if not (math.isfinite(step) and step > 0) or max_points < 1:
         raise InputError("step must be positive and max_points at least 1")
+    if max_points > LIMITS["speeds"][1]:  # as many as a stability sweep's speeds
+        raise InputError(f"max_points must be at most {LIMITS['speeds'][1]}, got {max_points}")
     labels = start.labels
     equations, _ = _equations(labels["model"], labels["bicycle"], labels["rider"],
                               labels["profile"], tuple(sorted(labels.get("set", {}).items())))
