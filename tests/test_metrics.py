@@ -155,6 +155,10 @@ def test_wind_expressions():
     ("x + t", "unknown name 'x'"),
     ("9**9**9", "Numerical result out of range"),  # floats: at once, not forever
     ("sin + 1", "unsupported operand"),
+    ("-" * 4000 + "t", "nested too deeply"),  # was a RecursionError
+    ("(" * 300 + "t" + ")" * 300, "too many nested parentheses"),
+    ("t+" * 6000 + "t", "t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t+t...' is "
+     "not valid: 12001 characters, more than 10000"),  # the text shown cut short
 ])
 def test_bad_wind_expressions_are_one_line(expression, message):
     with pytest.raises(InputError, match=re.escape(message)) as error:

@@ -289,14 +289,20 @@ def wind_expression(text: str):
     %``, parentheses and ``EXPRESSION_NAMES``, nothing else (no attribute, no other name: it
     is not Python's ``eval`` of any text). Numbers are floats (``9**9**9`` overflows at once
     instead of taking forever)."""
+    shown = text if len(text) <= 60 else f"{text[:57]}..."
+
     def invalid(why: str) -> InputError:
-        return InputError(f"wind expression {text!r} is not valid: {why}; it takes numbers, "
+        return InputError(f"wind expression {shown!r} is not valid: {why}; it takes numbers, "
                           f"t, + - * / ** %, parentheses and {', '.join(EXPRESSION_NAMES)}")
 
+    if len(text) > 10_000:
+        raise invalid(f"{len(text)} characters, more than 10000")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         raise invalid(exc.msg) from None
+    except (RecursionError, MemoryError):
+        raise invalid("nested too deeply") from None
     for node in ast.walk(tree):
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
@@ -311,7 +317,10 @@ def wind_expression(text: str):
         elif not isinstance(node, (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Load,
                                    *_OPERATORS)):
             raise invalid(f"{type(node).__name__.lower()} is not allowed")
-    code = compile(tree, "<wind expression>", "eval")
+    try:
+        code = compile(tree, "<wind expression>", "eval")
+    except (RecursionError, MemoryError):
+        raise invalid("nested too deeply") from None
 
     def force(times: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
