@@ -47,6 +47,15 @@ def run(capsys, *argv):
      "--bound steer given twice (0:1 and 0:1.2)"),
     (("solve", "--speed", "14", "--ipopt", "tol=1e-3", "--ipopt", "tol=1e-4"),
      "--ipopt tol given twice (0.001 and 0.0001)"),
+    # local workers or a cluster's: --workers was ignored beside --scheduler
+    (("sweep", "s.toml", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"),
+     "argument --scheduler: not allowed with argument --workers"),
+    (("reproduce", "table-3.1", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"),
+     "argument --scheduler: not allowed with argument --workers"),
+    # an output folder that is a file (was a NotADirectoryError traceback after the set-up),
+    # or one /proc refuses: up front where it is not writable, else when it is made (as root)
+    (("reproduce", "table-3.1", "--out", "/etc/passwd"), "'/etc/passwd' is not a folder"),
+    (("reproduce", "table-3.1", "--out", "/proc/nohands-x"), "/proc/nohands-x"),
 ])
 def test_bad_input_is_one_line(capsys, data_path, argv, message):
     code, out, err = run(capsys, *argv)

@@ -196,6 +196,23 @@ def _output_file(suffixes: tuple[str, ...], what: str):
     return parse
 
 
+def _output_folder(what: str):
+    """An argparse type: a folder to write into (existing or to be made) where a writable
+    folder is its nearest existing ancestor, not a file."""
+    def parse(text: str) -> str:
+        path = Path(text)
+        try:
+            if not text.strip() or (path.exists() and not path.is_dir()):
+                raise InputError(f"{what} {text!r} is not a folder")
+            _writable(path / "_", what)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+
+    parse.__name__ = "folder"
+    return parse
+
+
 def _scheduler(text: str) -> str:
     """An argparse type: a Dask scheduler address ``[tcp://]HOST:PORT``."""
     match = re.fullmatch(r"(?:(tcp|tls|ucx|ws|wss)://)?([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:]+\])"
@@ -355,10 +372,11 @@ def _add_study_commands(sub) -> None:
     """sweep, results and reproduce."""
     sweep = sub.add_parser("sweep", help="run a study (a grid of solve cases), resumable")
     sweep.add_argument("study", metavar="STUDY.toml", help="the study definition")
-    sweep.add_argument("--workers", type=_limited("workers", int), default=1,
-                       help="local worker processes")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
-                       help="run on this Dask scheduler's workers instead")
+    pool = sweep.add_mutually_exclusive_group()
+    pool.add_argument("--workers", type=_limited("workers", int), default=1,
+                      help="local worker processes")
+    pool.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
+                      help="run on this Dask scheduler's workers instead")
     sweep.add_argument("--retry-failed", action="store_true", help="retry failed cases")
     _add_verbosity(sweep, "no progress bar, warnings and errors only")
 
@@ -383,13 +401,15 @@ def _add_study_commands(sub) -> None:
     repro.add_argument("target", choices=TARGETS, help="what to reproduce")
     repro.add_argument("--profile", default="thesis-2025", choices=PROFILES,
                        help="parameter profile (default: thesis-2025)")
-    repro.add_argument("--workers", type=_limited("workers", int), default=1,
-                       help="local worker processes")
-    repro.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
-                       help="a Dask scheduler")
+    pool = repro.add_mutually_exclusive_group()
+    pool.add_argument("--workers", type=_limited("workers", int), default=1,
+                      help="local worker processes")
+    pool.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_scheduler,
+                      help="a Dask scheduler's workers instead")
     repro.add_argument("--starts", type=_limited("starts", int), default=3,
                        help="initial guesses per case (default: 3)")
-    repro.add_argument("--out", default="results/reproduce", help="output folder")
+    repro.add_argument("--out", default="results/reproduce", type=_output_folder("--out"),
+                       help="output folder")
     repro.add_argument("--refine", type=_limited("refine", int), default=0, metavar="ROUNDS",
                        help="then solve every case again from its neighbours' optima "
                        "(adjacent speed or spring, nested model), up to ROUNDS rounds, "
@@ -1265,6 +1285,12 @@ def main(argv: list[str] | None = None) -> int:
         print("nohands: error: the output was closed before it was complete (broken pipe)",
               file=sys.stderr)
         return 2
+    except OSError as exc:  # a path the checks up front passed, e.g. under /proc as root
+        if os.environ.get("NOHANDS_DEBUG"):
+            raise
+        where = f"cannot use {exc.filename}: " if exc.filename else ""
+        print(f"nohands: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2 if exc.filename else 1
     except KeyboardInterrupt:
         print("nohands: interrupted", file=sys.stderr)
         return 130
