@@ -3,12 +3,14 @@ schemas and a run as a DataFrame / Dataset (fake stores and solutions; no solve)
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict
 
 import numpy as np
 import pytest
 
 from nohands.cli import main
+from nohands.errors import InputError
 from nohands.ocp.solution import Outcome, Solution
 from nohands.studies.results import COLUMNS, SCHEMAS, load_rows
 from nohands.studies.store import Store
@@ -269,3 +271,19 @@ def test_an_export_that_cannot_be_written_is_one_line(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(
             f"nohands: error: cannot write /proc/nohands-{name}"), err
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda a: a.update(states=a["states"] * np.nan), "its states hold NaN or infinite values"),
+    (lambda a: a.update(inputs=np.full_like(a["inputs"], np.inf)), "its inputs hold NaN"),
+    (lambda a: a.update(times=a["times"] * np.nan), "its times hold NaN"),
+    (lambda a: a.update(times=a["times"][::-1].copy()), "its times do not increase"),
+])
+def test_a_run_folder_with_non_finite_arrays_is_refused(tmp_path, change, message):
+    """As a guess it gave IPOPT NaNs ('invalid number'); animate ended in a ValueError."""
+    folder = fake_solution().save(tmp_path / "run")
+    arrays = dict(np.load(folder / "arrays.npz"))
+    change(arrays)
+    np.savez(folder / "arrays.npz", **arrays)
+    with pytest.raises(InputError, match=re.escape(message)):
+        Solution.load(folder)

@@ -236,8 +236,12 @@ class Solution:
             arrays = (data["times"], data["states"], tuple(map(str, data["state_names"])),
                       data["inputs"].reshape(n, -1), tuple(map(str, data["input_names"])),
                       data["known"].reshape(n, -1), tuple(map(str, data["known_names"])))
-            if not isinstance(record, dict):
-                raise ValueError("record.json does not hold a record")
+            for name, values in (("times", arrays[0]), ("states", arrays[1]),
+                                 ("inputs", arrays[3]), ("known", arrays[5])):
+                if not np.all(np.isfinite(values)):
+                    raise ValueError(f"its {name} hold NaN or infinite values")
+            if np.any(np.diff(arrays[0]) <= 0):
+                raise ValueError("its times do not increase")
             legacy = "outcome" not in record
             spec = _legacy_spec(record) if legacy else (
                 None if record["spec"] is None else RunSpec.from_dict(record["spec"]))
