@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from nohands.cli import main
+from nohands.errors import ComputationError
 from nohands.interrupts import in_native_solve, signal_received, stops_on_signal
 from nohands.native import worker_threads
 from nohands.studies.reproduce import _studies
@@ -459,3 +460,24 @@ def test_refinement_takes_a_neighbours_better_optimum(data_path, tmp_path):
         poor["outcome"]["objective"], rel=1e-4)
     assert "refined_from" not in best[rows[14.0]["id"]]
     assert refine(study, progress=False)[poor["id"]]["refined_from"] == rows[14.0]["id"]
+
+
+@pytest.mark.parametrize("error, traced", [
+    (ComputationError("no steady turn found"), False), (ZeroDivisionError("a bug"), True)])
+def test_a_failed_case_records_its_error(tmp_path, monkeypatch, error, traced):
+    """nohands' own errors are stored as their line; anything else keeps its traceback."""
+    import nohands.ocp
+    from nohands.studies.study import run_case
+
+    def fail(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(nohands.ocp, "solve", fail)
+    study = make_study("f", {"speed": [14.0]})
+    store = Store(tmp_path / "f")
+    store.add(study.name, study.ids)
+    (cid, case), = study.ids.items()
+    assert run_case(str(store.root), cid, case)["status"] == "failed"
+    recorded = store.rows()[0]["error"]
+    assert recorded.startswith(f"{type(error).__name__}: {error}")
+    assert ("Traceback" in recorded) is traced and ("\n" in recorded) is traced

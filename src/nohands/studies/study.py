@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
-from nohands.errors import InputError
+from nohands.errors import InputError, NohandsError
 from nohands.files import content_key
 from nohands.interrupts import interrupts_handled
 from nohands.native import worker_threads
@@ -464,8 +464,10 @@ def run_case(store_root: str, cid: str, case: dict, retry_failed: bool = False) 
                 return {"id": cid, "status": "interrupted"}
             raise
         except Exception as exc:  # recorded, not raised: one bad case must not stop a sweep
-            store.finish(cid, "failed", error=f"{type(exc).__name__}: {exc}\n"
-                         f"{traceback.format_exc(limit=3)}")
+            # nohands' own errors are their line; anything else (a bug) keeps its traceback
+            trace = "" if isinstance(exc, NohandsError) else \
+                f"\n{traceback.format_exc(limit=3)}"
+            store.finish(cid, "failed", error=f"{type(exc).__name__}: {exc}{trace}")
             return {"id": cid, "status": "failed"}
         outcome = result.outcome
         if outcome.interrupted:
