@@ -171,6 +171,9 @@ def test_bad_wind_expressions_are_one_line(expression, message):
      "the wind force at t = 2 s must be a finite number, got inf"),
     (WindSpec(kind="expression", expression="log(t - 1)"),
      "the wind force at t = 0 s must be a finite number, got nan"),
+    (WindSpec(kind="expression", expression="1e400"),  # a float literal past the range
+     "the wind force at t = 0 s must be a finite number, got inf"),
+    (WindSpec(kind="expression", expression="nan"), "unknown name 'nan'"),
     (WindSpec(kind="constant", value=1e300), "must be at most 100000 N, got 1e+300"),
     (WindSpec(scale=1e4), "must be at most 100000 N"),
 ])
