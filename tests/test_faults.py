@@ -236,6 +236,8 @@ def test_cli_corpus_is_one_line(capsys, monkeypatch, data_path, place, argv):
     (("results", "{tmp}/foreign"), "without a cases table"),
     (("results", "{tmp}/missing"), "no result store"),
     (("results", "{tmp}/store"), "invalid JSON in its metrics column"),
+    (("results", "{tmp}/store", "--where", "energy_J > 13"), "invalid JSON in its metrics"),
+    (("results", "{tmp}/store", "--where", "energy_J < 13"), "invalid JSON in its metrics"),
     (("results", "{tmp}/store", "--where", "1=1) OR (1=1"), "expected a column name"),
     (("animate", "{tmp}/truncated"), "not a readable run folder"),
     (("animate", "{tmp}/listrecord"), "does not hold a record"),

@@ -169,25 +169,25 @@ class Store:
              params: tuple = ()) -> list[dict]:
         """Cases (optionally of one study, filtered by an SQL ``where`` clause with ``?``
         placeholders bound to ``params``; user text goes through
-        ``nohands.studies.results.parse_where``, never in here), oldest first."""
-        query = "SELECT * FROM cases"
-        clauses, params, params_given = [], [], list(params)
-        if study is not None:
-            clauses.append("study = ?")
-            params.append(study)
-        if where:
-            clauses.append(f"({where})")
-            params.extend(params_given)
-        if clauses:
-            query += " WHERE " + " AND ".join(clauses)
+        ``nohands.studies.results.parse_where``, never in here), oldest first. Every case
+        of the study is read, so a corrupt one is an error whether the filter keeps it or
+        not (SQLite's JSON functions read it as NULL, which no filter matches)."""
+        scope, scope_params = ("WHERE study = ?", [study]) if study is not None else ("", [])
         with self._connect() as db:
-            try:
-                found = db.execute(query + " ORDER BY rowid", params).fetchall()
-            except sqlite3.Error as exc:
-                from nohands.errors import InputError
+            found = db.execute(f"SELECT * FROM cases {scope} ORDER BY rowid",
+                               scope_params).fetchall()
+            kept = None
+            if where:
+                joined = f"{scope} AND ({where})" if scope else f"WHERE ({where})"
+                try:
+                    kept = {row[0] for row in db.execute(
+                        f"SELECT id FROM cases {joined}", [*scope_params, *params])}
+                except sqlite3.Error as exc:
+                    from nohands.errors import InputError
 
-                raise InputError(f"store {self.root}: the query failed ({exc})") from None
-        return [_decoded(row, self.root) for row in found]
+                    raise InputError(f"store {self.root}: the query failed ({exc})") from None
+        rows = [_decoded(row, self.root) for row in found]
+        return rows if kept is None else [row for row in rows if row["id"] in kept]
 
     def run_folder(self, case_id: str) -> Path:
         """Where a case's run folder goes."""
