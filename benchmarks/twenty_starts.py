@@ -4,7 +4,7 @@ For each cell the plain command (the default strategy: one start, calibration wh
 cell has a target RMS, the lifted start and the limited-memory fallback if needed) is run
 first; then the same cell at the tracking weight it ended on, fixed, from 20 starts
 (``--starts 20``: the path, simulated and zeros guesses and 17 seeded perturbed path
-guesses). The
+guesses), each with up to ``STARTS_MAX_ITER`` iterations. The
 check: the plain optimum's objective within 1 % of the best converged objective of the 20
 (both at the same weight, so the objectives are comparable). Each cell runs in its own
 processes, as a user would type it; results go to a JSON-lines file (cells already there
@@ -28,6 +28,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 NOHANDS = (sys.executable, "-c", "from nohands.cli import main; raise SystemExit(main())")
 STARTS = 20
+STARTS_MAX_ITER = 1000  # each of the 20 runs to IPOPT's limit, not nohands' 150 exact
+# iterations (a start that needs more is not a worse start: the default Double-Pin
+# no-counter-steer turn's path guess converges in 184 to the best optimum of the 20)
 TOLERANCE = 0.01  # relative: the plain optimum against the best of the 20
 # (label, the cell's flags, whether the plain command calibrates to a target RMS)
 CELLS = (
@@ -80,7 +83,8 @@ def run_cell(label: str, flags: list[str], target: list[str]) -> dict:
         row["status"] = plain.get("error") or "plain command did not converge: no check"
         return row
     weight = ["--tracking-weight", repr(float(outcome["tracking_weight"]))]
-    many, many_s = solve(flags + weight + ["--starts", str(STARTS)])
+    many, many_s = solve(flags + weight + ["--starts", str(STARTS),
+                                           "--ipopt", f"max_iter={STARTS_MAX_ITER}"])
     starts = many.get("starts", [])
     converged = [s for s in starts if s.get("converged")]
     objectives = sorted(float(s["objective"]) for s in converged)
@@ -115,7 +119,8 @@ def table(rows: list[dict]) -> str:
         f"{date.today()}, {platform.machine()}, Python {platform.python_version()}. "
         "`.venv/bin/python benchmarks/twenty_starts.py`: the plain command (as printed), "
         f"then the same cell at the weight it ended on from {STARTS} starts (path, "
-        "simulated, zeros, 17 seeded perturbed path guesses). Gap: (plain - best) / best of the "
+        "simulated, zeros, 17 seeded perturbed path guesses; each up to "
+        f"{STARTS_MAX_ITER} iterations). Gap: (plain - best) / best of the "
         "objectives at that weight; target <= 1 %.",
         "",
         "| cell | plain: converged (Hessian) | w_t | energy [J] | plain objective | best of 20 "

@@ -3,6 +3,7 @@
 no-counter-steer turn reached from the free turn and a crosswind's wind ramped up."""
 from __future__ import annotations
 
+import importlib
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -207,6 +208,25 @@ def test_the_thesis_double_pin_turns_without_counter_steer(data_path):
     assert result.outcome.max_constraint_violation < 1e-6
 
 
+@pytest.mark.slow
+def test_the_default_double_pin_turn_without_counter_steer_keeps_the_better_start(data_path):
+    """The plain command under the default profile (250 nodes, about 1 min): the path guess
+    is cut short at 150 iterations, the tightened rescue converges, the path guess solved
+    again with up to COMPLETED_MAX_ITER converges below it, and that optimum is reported
+    with both in the record (benchmarks/twenty_starts.md: the best of 20 starts)."""
+    result = solve("double-pin", "turn-no-countersteer", reporter=QUIET)
+    assert result.converged, result.outcome.status_message
+    cut, tightened, again = result.starts
+    assert (cut["strategy"], cut["iterations"], cut["converged"]) == ("path", 150, False)
+    assert tightened["strategy"] == "tightened" and tightened["converged"]
+    assert again["strategy"] == "path" and again["converged"] and again["iterations"] > 150
+    assert again["objective"] < tightened["objective"]
+    assert result.outcome.strategy == "path"
+    assert result.outcome.objective == again["objective"]
+    assert result.outcome.starts_compared == 2 and result.outcome.starts_agreeing == 1
+    assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8
+
+
 def test_the_wind_family_poses_a_fraction_of_the_wind():
     task = make_task("crosswind", speed=5.0)
     family = wind_family(task)
@@ -251,6 +271,49 @@ def test_the_first_start(data_path, task, profile, options, first):
     assert run._starts() == [(first, 0)]
     if first == "tightened":  # not a rescue as well
         assert "tightened" not in {strategy for strategy, _ in run._rescue()}
+
+
+def test_a_start_cut_short_is_solved_again_once_the_tightened_start_converged(data_path,
+                                                                              monkeypatch):
+    """Once the tightened rescue converged, a start that nohands' exact iteration limit cut
+    short is solved again with up to COMPLETED_MAX_ITER iterations and kept beside it (the
+    default Double-Pin no-counter-steer turn's path guess converges in 184 iterations to an
+    optimum 1.2 % below the tightened one); not when the tightened start did not converge,
+    nor for a start that converged, nor where the run's iteration limit or IPOPT's
+    max_iter, both the user's, cut it short."""
+    from nohands.ocp.attempt import Attempt
+    from nohands.ocp.solve import COMPLETED_MAX_ITER, _Run
+    from nohands.spec import run_spec
+
+    def built(**options):
+        run = _Run(run_spec({"model": "single-pin", "task": "turn-no-countersteer",
+                             "nodes": 20, **options}), QUIET)
+        run._build()
+        run._finish = lambda attempt: attempt
+        return run
+
+    limits = []
+
+    def solved(problem, free, weights, warm=None, hessian=None, scale=None, limit=None):
+        limits.append(limit)
+        return replace(path, status=0, iterations=184, objective=0.9)
+
+    monkeypatch.setattr(importlib.import_module("nohands.ocp.solve"), "run_ipopt", solved)
+    run = built()
+    path = Attempt(free=np.zeros(3), status=-1, status_message="Maximum number of iterations "
+                   "exceeded", objective=2.0, infeasibility=1.0, iterations=150,
+                   hessian="exact", solve_s=1.0, interrupted=False,
+                   weights=run.spec.objective.weight_map, strategy="path")
+    tightened = replace(path, status=0, objective=1.0, infeasibility=0.0, iterations=130,
+                        strategy="tightened")
+    (again,) = run._completed([path, tightened])
+    assert limits == [COMPLETED_MAX_ITER]
+    assert again.strategy == "path" and again.converged and again.objective == 0.9
+    assert run._completed([path, replace(tightened, status=-1)]) == []
+    assert run._completed([replace(path, status=0), tightened]) == []
+    assert built(max_iter=150)._completed([path, tightened]) == []  # the run's limit
+    assert built(ipopt={"max_iter": 2000})._completed([path, tightened]) == []
+    assert limits == [COMPLETED_MAX_ITER]
 
 
 def test_a_continuation_stopped_short_ends_the_rescue():

@@ -19,7 +19,7 @@ from nohands.analysis.seatfit import read_markers
 from nohands.cli import main
 from nohands.config import ModelSpec, SolverSpec, parse_model
 from nohands.errors import InputError
-from nohands.ocp.attempt import EXACT_MAX_ITER, LEGS_MAX_ITER, SPLIT_MAX_ITER, _iteration_limit
+from nohands.ocp.attempt import EXACT_MAX_ITER, LEGS_MAX_ITER, SPLIT_MAX_ITER, iteration_limit
 from nohands.ocp.paths import ReferenceTurn, Turn
 from nohands.ocp.sides import SIDES_MAX_ITER
 from nohands.ocp.solution import Solution
@@ -414,19 +414,19 @@ def test_user_max_iter_wins_over_the_attempt_limits():
                                model=SimpleNamespace(spec=ModelSpec(rider=rider)))
 
     splits, path, rider = (), Turn(), None
-    assert _iteration_limit(problem((("max_iter", 2),)), "exact", False) == 2
-    assert _iteration_limit(problem((("max_iter", 5000),)), "limited-memory", True) == 5000
-    assert _iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
+    assert iteration_limit(problem((("max_iter", 2),)), "exact", False) == 2
+    assert iteration_limit(problem((("max_iter", 5000),)), "limited-memory", True) == 5000
+    assert iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
     rider = parse_model("double-combi,legs=pedalling")  # the legs' exact solves too
-    assert _iteration_limit(problem(()), "exact", False) == LEGS_MAX_ITER
+    assert iteration_limit(problem(()), "exact", False) == LEGS_MAX_ITER
     rider = parse_model("double-combi")
-    assert _iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
+    assert iteration_limit(problem(()), "exact", False) == EXACT_MAX_ITER
     splits = (("positive_power_seat_torque", "negative_power_seat_torque", "seat_torque",
                "seat_lean_rate"),)  # the work measure's exact solves may take longer
-    assert _iteration_limit(problem(()), "exact", False) == SPLIT_MAX_ITER
+    assert iteration_limit(problem(()), "exact", False) == SPLIT_MAX_ITER
     path = ReferenceTurn()  # each pass of the sides loop (nohands.ocp.sides)
-    assert _iteration_limit(problem(()), "exact", False) == SIDES_MAX_ITER
-    assert _iteration_limit(problem((("max_iter", 7),)), "exact", False) == 7
+    assert iteration_limit(problem(()), "exact", False) == SIDES_MAX_ITER
+    assert iteration_limit(problem((("max_iter", 7),)), "exact", False) == 7
 
 
 def test_equal_grid_values_are_one_case():

@@ -1087,12 +1087,13 @@ def _print_solution(result, folder) -> None:
 
 
 def _evidence(outcome) -> str:
-    """How many converged starts at the reported weights reached the optimum, and the
-    others' largest excess."""
+    """How many converged starts at the reported weights reached the optimum (and the
+    reported one's start), and the others' largest excess."""
     if outcome.starts_compared <= 1:
         return "no other start reached this weight: optimum not cross-checked"
     others = outcome.starts_compared - outcome.starts_agreeing
-    return (f"{outcome.starts_agreeing}/{outcome.starts_compared} reached this optimum"
+    return (f"{outcome.starts_agreeing}/{outcome.starts_compared} reached this optimum (the "
+            f"{outcome.strategy} start's)"
             + (f"; {others} others up to {100 * outcome.objective_spread:+.3g} %"
                if others else ""))
 

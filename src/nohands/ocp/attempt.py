@@ -20,8 +20,8 @@ import numpy as np
 from nohands.interrupts import stops_on_signal
 from nohands.ocp.sides import SIDES_MAX_ITER, applies, solve_sided
 
-__all__ = ["CONVERGED", "UNSOLVED", "Attempt", "evaluated", "run_ipopt", "run_once",
-           "with_metrics"]
+__all__ = ["CONVERGED", "UNSOLVED", "Attempt", "evaluated", "iteration_limit", "run_ipopt",
+           "run_once", "with_metrics"]
 
 CONVERGED = (0, 1)  # IPOPT: solve succeeded, solved to acceptable level
 UNSOLVED = -1000  # no IPOPT run: a point evaluated as it is (outside IPOPT's return codes)
@@ -85,7 +85,7 @@ def _pedalling(problem) -> bool:
     return rider is not None and rider.legs == "pedalling"
 
 
-def _iteration_limit(problem, hessian: str, warm: bool) -> int:
+def iteration_limit(problem, hessian: str, warm: bool) -> int:
     """nohands' limit for this attempt, unless the user gave IPOPT's ``max_iter`` (it wins)."""
     user = dict(problem.solver.options)
     if "max_iter" in user:
@@ -99,14 +99,18 @@ def _iteration_limit(problem, hessian: str, warm: bool) -> int:
 
 def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
               warm: Attempt | None = None, hessian: str | None = None,
-              scale: float | None = None) -> Attempt:
+              scale: float | None = None, limit: int | None = None) -> Attempt:
     """One IPOPT run of ``problem`` from ``guess`` with objective ``weights``, the problem's
     Hessian or ``hessian``, warm-started from ``warm`` if given; with the exact Hessian and
     the reference's turn residual, the sides loop of such runs (``nohands.ocp.sides``).
     IPOPT's objective scaling is ``scale``, else ``warm``'s if it had its own, else the
-    problem's (``objective_scale``)."""
+    problem's (``objective_scale``); at most ``limit`` iterations if given (and within the
+    run's), unless the user set IPOPT's ``max_iter``, else nohands' limit."""
     hessian = hessian or problem.hessian
-    limit = _iteration_limit(problem, hessian, warm is not None)
+    if limit is None or "max_iter" in dict(problem.solver.options):
+        limit = iteration_limit(problem, hessian, warm is not None)
+    else:
+        limit = min(limit, problem.solver.max_iter)
     if scale is None and warm is not None:
         scale = warm.objective_scale
     if hessian == "exact" and applies(problem):

@@ -21,7 +21,7 @@ import numpy as np
 from nohands import PINNED_ENV
 from nohands.errors import InputError
 from nohands.interrupts import stops_on_signal
-from nohands.ocp.attempt import Attempt, evaluated, run_ipopt, with_metrics
+from nohands.ocp.attempt import Attempt, evaluated, iteration_limit, run_ipopt, with_metrics
 from nohands.ocp.calibrate import RMS_TOLERANCE, Calibration, calibrate
 from nohands.ocp.coarse import REFINEMENT, CoarseOptimum, coarse_levels, coarse_optimum
 from nohands.ocp.continuation import (
@@ -55,7 +55,10 @@ from nohands.ocp.verify import verify
 from nohands.progress import Reporter, eom_first_build, model_cached
 from nohands.spec import LIMITS, RunSpec, run_spec
 
-__all__ = ["Reporter", "solve"]
+__all__ = ["COMPLETED_MAX_ITER", "Reporter", "solve"]
+
+COMPLETED_MAX_ITER = 1000  # a cut-short start solved again (``_Run._completed``)
+MAX_ITERATIONS = -1  # IPOPT's status: the iteration limit was reached
 
 
 def solve(spec: RunSpec | str | None = None, task: str | None = None, *,
@@ -206,9 +209,38 @@ class _Run:
             np.any(self.problem.known.get("lateral_force", 0.0)))
 
     def _solve_starts(self) -> list[Attempt]:
-        return solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
-                            self._guess, self._finish, self.reporter, self._rescue(),
-                            self._fallback, self._reached, self._stopped_short)
+        attempts = solve_starts(self.problem, self._starts(), self.spec.objective.weight_map,
+                                self._guess, self._finish, self.reporter, self._rescue(),
+                                self._fallback, self._reached, self._stopped_short)
+        return attempts + self._completed(attempts)
+
+    def _completed(self, attempts: list[Attempt]) -> list[Attempt]:
+        """The starts nohands' exact iteration limit cut short, solved again with up to
+        ``COMPLETED_MAX_ITER`` iterations (or the run's limit, if lower) once the
+        ``tightened`` rescue has converged: its optimum is reached through the relaxed task
+        and need not be the best one (the ``default`` Double-Pin no-counter-steer turn:
+        tightened 0.0073816; its path guess converges in 184 iterations at 0.0072960, the
+        best of 20 starts; Triple-Pin's in 217 at 3.0 times the tightened optimum). Both are
+        kept; the better is reported."""
+        full = min(COMPLETED_MAX_ITER, self.problem.solver.max_iter)
+        if (cut_short(attempts) or "max_iter" in dict(self.spec.solver.options)
+                or iteration_limit(self.problem, "exact", False) >= full
+                or not any(a.converged and a.strategy == "tightened" for a in attempts)):
+            return []
+        tried = {strategy for strategy, _ in self._starts()}
+        weights, done = self.spec.objective.weight_map, []
+        for start in [a for a in attempts if a.strategy in tried and a.hessian == "exact"
+                      and a.status == MAX_ITERATIONS and a.iterations < full]:
+            self.reporter.stage(f"  the {start.strategy} start again, cut short at "
+                                f"{start.iterations} iterations: up to {full}")
+            solved = run_ipopt(self.problem, self._guess(start.strategy, start.seed), weights,
+                               limit=full)
+            done.append(self._finish(replace(solved, strategy=start.strategy,
+                                             seed=start.seed)))
+            self.reporter.stage(describe(done[-1]))
+            if done[-1].interrupted:
+                break
+        return done
 
     def _reached(self, strategy: str, free: np.ndarray) -> Attempt | None:
         """A continuation start's attempt: its step at the task itself, if one converged
