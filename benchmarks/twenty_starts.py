@@ -28,8 +28,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 NOHANDS = (sys.executable, "-c", "from nohands.cli import main; raise SystemExit(main())")
 STARTS = 20
-STARTS_MAX_ITER = 1000  # each of the 20 runs to IPOPT's limit, not nohands' 150 exact
-# iterations (a start that needs more is not a worse start: the default Double-Pin
+STARTS_MAX_ITER = 1000  # iterations each of the 20 may run (--ipopt max_iter), not nohands'
+# 150 exact ones: a start that needs more is not a worse start (the default Double-Pin
 # no-counter-steer turn's path guess converges in 184 to the best optimum of the 20)
 TOLERANCE = 0.01  # relative: the plain optimum against the best of the 20
 # (label, the cell's flags, whether the plain command calibrates to a target RMS)
