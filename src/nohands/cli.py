@@ -852,6 +852,7 @@ def _ipopt_options(items: list[str]) -> tuple[tuple[str, object], ...]:
                 break
             except ValueError:
                 continue
+        # the same value twice is one (1 and 1.0 are equal; nan and nan print the same)
         if key in options and str(options[key]) != str(value) and options[key] != value:
             raise InputError(f"--ipopt {key} given twice ({options[key]} and {value})")
         options[key] = value

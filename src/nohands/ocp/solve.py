@@ -230,7 +230,7 @@ class _Run:
         tried = {strategy for strategy, _ in self._starts()}
         weights, done = self.spec.objective.weight_map, []
         for start in [a for a in attempts if a.strategy in tried and a.hessian == "exact"
-                      and a.status == MAX_ITERATIONS and a.iterations < full]:
+                      and a.status == MAX_ITERATIONS]:  # stopped at nohands' limit, < full
             self.reporter.stage(f"  the {start.strategy} start again, cut short at "
                                 f"{start.iterations} iterations: up to {full}")
             solved = run_ipopt(self.problem, self._guess(start.strategy, start.seed), weights,
