@@ -89,13 +89,21 @@ def common(zeros: list[list[float]], tolerance: float = 1e-6) -> list[float]:
                    for other in zeros[1:])]
 
 
+def zero_order_hold(a: np.ndarray, b: np.ndarray, step: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``(A_d, B_d)`` of ``x_{k+1} = A_d x_k + B_d r_k``: ``dx/dt = A x + B r`` with ``r``
+    held over ``step`` seconds."""
+    n, m = b.shape
+    joined = sl.expm(np.block([[a, b], [np.zeros((m, n + m))]]) * step)
+    return joined[:n, :n], joined[:n, n:]
+
+
 def least_counter_steer(a, b, names, yaw_rate, inputs, bounds, nodes: int, step: float,
                         end: tuple[str, ...] | None) -> dict:
     """The linear program of the docstring on ``nodes`` intervals of ``step`` seconds
     (``bounds``: {state or input name: (low, high)}, SI)."""
     n, m = b.shape
-    joined = sl.expm(np.block([[a, b], [np.zeros((m, n + m))]]) * step)
-    ad, bd = joined[:n, :n], joined[:n, n:]
+    ad, bd = zero_order_hold(a, b, step)
     # variables: states at the nodes 0..N, inputs on the intervals, yaw at nodes, counter-steer
     nx, nu = (nodes + 1) * n, nodes * m
 
@@ -155,26 +163,31 @@ def least_counter_steer(a, b, names, yaw_rate, inputs, bounds, nodes: int, step:
     return row
 
 
-def model_rows(model: str) -> list[dict]:
-    """The rows of ``model`` under ``default`` (its start is consistent: every state zero at
-    node 0, which the programs take; ``thesis-2025`` leaves node 0 free): its zeros and a
-    row per end."""
+def linearised(options: dict):
+    """The built run of ``options`` under ``default`` (its problem, task and model) and its
+    model's linearisation about upright rolling (Browser + Jason)."""
     from nohands.analysis.stability import Linearization
-    from nohands.ocp.paths import make_path
     from nohands.ocp.solve import _Run
     from nohands.progress import Reporter
     from nohands.spec import run_spec
 
-    run = _Run(run_spec({"model": model, "task": "turn-no-countersteer", "profile": "default"}),
-               Reporter())
+    run = _Run(run_spec({**options, "profile": "default"}), Reporter())
     run._build()
+    built, parameters = run.model, run.parameters
+    return run, Linearization(built, built.values(parameters), parameters.benchmark["lam"])
+
+
+def model_rows(model: str) -> list[dict]:
+    """The rows of ``model`` under ``default`` (its start is consistent: every state zero at
+    node 0, which the programs take; ``thesis-2025`` leaves node 0 free): its zeros and a
+    row per end."""
+    from nohands.ocp.paths import make_path
+
+    run, linearization = linearised({"model": model, "task": "turn-no-countersteer"})
     problem, task = run.problem, run.spec.task
     speed = make_path(task.path).length / task.duration
-    built, parameters = run.model, run.parameters
-    linearization = Linearization(built, built.values(parameters),
-                                  parameters.benchmark["lam"])
     a, b, names, yaw_rate = coupled(linearization, speed)
-    inputs = [str(i) for i in built.inputs]
+    inputs = [str(i) for i in run.model.inputs]
     bounds = {name: tuple(problem.bounds[name]) for name in names + inputs
               if name in problem.bounds and name != "steer"}
     zeros = real_zeros(a, b, names)

@@ -57,9 +57,10 @@ class Linearization:
         """``A`` in all independent coordinates and speeds (``state_names``)."""
         return self.state_space(speed)[0]
 
-    def state_space(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    def state_space(self, speed: float, known: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """``A`` and ``B`` of ``dx/dt = A x + B r`` in all independent coordinates and speeds
-        (``state_names``), ``r`` the model's inputs in model order."""
+        (``state_names``), ``r`` the model's inputs in model order, then, if ``known``, its
+        known trajectories (e.g. a lateral force)."""
         q, u = self.operating_point(speed)
         dyn_q, dyn_u, dyn_ud, dyn_r, vel_q, vel_u, hol_q = (
             m.full() for m in self._jacobians(q, u, np.zeros(self._n), self._zero_r,
@@ -81,7 +82,7 @@ class Linearization:
         force_u = dyn_u @ su + dyn_ud @ sq @ tq @ speed_of_q
         a = np.block([[coupling_q, speed_of_q],
                       [-np.linalg.solve(mass, force_q), -np.linalg.solve(mass, force_u)]])
-        inputs = dyn_r[:, :len(self.model.inputs)]
+        inputs = dyn_r if known else dyn_r[:, :len(self.model.inputs)]
         b = np.vstack([np.zeros((len(qi), inputs.shape[1])), -np.linalg.solve(mass, inputs)])
         return a, b
 
