@@ -78,3 +78,30 @@ def test_bad_stability_input_is_an_input_error(options, message):
     """Checked before the model is built (no rider, no data needed)."""
     with pytest.raises(InputError, match=re.escape(message)):
         stability("rigid", rider=None, **options)
+
+
+def test_input_and_known_columns_are_the_accelerations_per_unit(models, data_path):
+    """``state_space(speed, known=True)``'s B: each column (the seat torque, then the
+    crosswind's lateral force at the saddle) is the independent speeds' accelerations per
+    unit of it at upright rolling, as the nonlinear equations give them (exactly: both
+    enter linearly)."""
+    from nohands.analysis.simulate import Simulator
+    from nohands.config import LateralForceSpec
+    from nohands.model import build_model
+
+    model = build_model(ModelSpec(rider=parse_model("single-pin"),
+                                  lateral_force=LateralForceSpec()))
+    parameters = load_parameters("Browser", "Jason")
+    values = model.values(parameters)
+    lin = Linearization(model, values, parameters.benchmark["lam"])
+    a, b = lin.state_space(5.0, known=True)
+    assert b.shape == (a.shape[0], 2)
+    assert np.array_equal(b[:, :1], lin.state_space(5.0)[1])
+    q, u = lin.operating_point(5.0)
+    simulator = Simulator(model, values)
+    speeds = [list(model.speeds).index(n) for n in lin.state_names if n in model.speeds]
+    rest = simulator.accelerations(q, u, np.zeros(2))
+    for column, unit in enumerate(np.eye(2)):
+        pushed = simulator.accelerations(q, u, unit)[speeds] - rest[speeds]
+        assert np.max(np.abs(pushed)) > 1e-3  # each acts on the speeds
+        assert np.allclose(b[-len(speeds):, column], pushed, rtol=1e-8, atol=1e-10)
