@@ -11,9 +11,10 @@ upright start), the task's bounds at every node (its torques, the roll, steer, y
 rider's angles, y within +-1.5 m) and at the end ``task``: y, yaw and roll zero (as the task
 asks; the rates and rider's angles free) or ``rest``: every state zero. The start is zero
 and every bound holds zero, so a motion at the largest S scaled down holds any smaller S:
-that S is the threshold of the linear task. ``free angles`` is the ``task`` program without
-the bounds on the rider's joint coordinates (angles, and the CombiJoint's slide). Each row
-names the bounds active at the optimum.
+that S is the threshold of the linear task. ``angles 60 deg`` is the ``task`` program with
+the rider's joint angles bounded at +-60 deg (the default: +-45 deg), ``free angles`` the
+same without bounds on them (the CombiJoint's slide keeps its own). Each row names the bounds
+active at the optimum.
 
 It is linear evidence, not a proof about the nonlinear task: the rider's lean of up to 45 deg
 and the changes of speed are not in it.
@@ -42,6 +43,8 @@ from script_io import fail, require_writable, table_beside
 HERE = Path(__file__).resolve().parent
 SPEED = 5.0  # m/s: the plain-command matrix's crosswind (18 km/h)
 ENDS = {"task": ("y", "yaw", "roll"), "rest": None}  # states zero at the end (None: all)
+WIDER_DEG = 60.0  # the rider's angles' bound in the ``angles 60 deg`` program (thesis-2025's
+# torso bound)
 LARGEST = 1e3  # the scale's upper bound (the program bounded)
 ACTIVE = 1e-6  # of a bound's range: a value this near its bound is on it
 
@@ -105,10 +108,13 @@ def model_rows(model: str) -> list[dict]:
     step = task.duration / (problem.nodes - 1)
     force = wind_force(task.wind, (np.arange(problem.nodes - 1) + 0.5) * step)
     rider_angles = {v.name for v in run.model.variables_of("coordinate")
-                    if v.owner != "bicycle"}
+                    if v.owner != "bicycle" and v.unit == "rad"}
     base = {"model": model, "speed_m_s": SPEED, "inputs": inputs,
             "bounds": {k: list(v) for k, v in bounds.items()}}
     programs = {end: (bounds, zero) for end, zero in ENDS.items()}
+    programs[f"angles {WIDER_DEG:g} deg"] = ({**bounds, **{
+        name: (-np.radians(WIDER_DEG), np.radians(WIDER_DEG)) for name in rider_angles}},
+        ENDS["task"])
     programs["free angles"] = ({k: v for k, v in bounds.items() if k not in rider_angles},
                                ENDS["task"])
     return [{**base, "end": end, **largest_wind(a, b[:, :len(inputs)], b[:, len(inputs)],
@@ -124,8 +130,9 @@ def table(rows: list[dict]) -> str:
              f"(`default`) about upright rolling at {SPEED:g} m/s (Browser + Jason), the "
              "largest scale of the thesis' wind it holds on the task's grid within the "
              "task's bounds from the upright start (the script's docstring): `task` ends "
-             "with y, yaw and roll zero, `rest` in straight upright running, `free angles` "
-             "as `task` without the bounds on the rider's joint coordinates.\n",
+             "with y, yaw and roll zero, `rest` in straight upright running, `angles 60 deg` "
+             "as `task` with the rider's joint angles within +-60 deg, `free angles` "
+             "without bounds on them.\n",
              "| model | end | LP | largest wind scale | bounds active |",
              "|---|---|---|---|---|"]
     for row in rows:
