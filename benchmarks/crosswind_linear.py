@@ -16,8 +16,8 @@ the rider's joint angles bounded at +-60 deg (the default: +-45 deg), ``free ang
 same without bounds on them (the CombiJoint's slide keeps its own). Each row names the bounds
 active at the optimum.
 
-It is linear evidence, not a proof about the nonlinear task: the rider's lean of up to 45 deg
-and the changes of speed are not in it.
+It is linear evidence, not a proof about the nonlinear task: what is nonlinear in a lean of
+up to 45 deg, and the changes of speed, are not in it.
 
 Run: ``.venv/bin/python benchmarks/crosswind_linear.py [--only TEXT] [--results FILE]``
 (writes the rows, benchmarks/crosswind_linear.jsonl by default, and its table beside it, .md).
@@ -93,7 +93,8 @@ def largest_wind(a, b_input, b_wind, names, inputs, bounds, force, step,
 
 
 def model_rows(model: str) -> list[dict]:
-    """The rows of ``model`` under ``default``: one per end, and ``free angles``."""
+    """The rows of ``model`` under ``default``: one per end, ``angles 60 deg`` and
+    ``free angles``."""
     from nohands.ocp.tasks import wind_force
 
     run, linearization = linearised({"model": model, "task": "crosswind", "speed": SPEED})

@@ -80,7 +80,7 @@ def test_bad_stability_input_is_an_input_error(options, message):
         stability("rigid", rider=None, **options)
 
 
-def test_input_and_known_columns_are_the_accelerations_per_unit(models, data_path):
+def test_input_and_known_columns_are_the_accelerations_per_unit(data_path):
     """``state_space(speed, known=True)``'s B: each column (the seat torque, then the
     crosswind's lateral force at the saddle) is the independent speeds' accelerations per
     unit of it at upright rolling, as the nonlinear equations give them (exactly: both
