@@ -194,8 +194,9 @@ def test_a_continuation_that_reaches_the_task_keeps_its_optimum(data_path):
 def test_the_thesis_double_pin_turns_without_counter_steer(data_path):
     """The plain command under thesis-2025 (250 nodes, about 3 min): the tightened start,
     its first, finds a point inside the task's bounds and the task converges from it, above
-    the free turn's optimum (17.340003, benchmarks/plain_matrix.md) and within the bounds;
-    the record keeps the objective scaling it ran with."""
+    the free turn's optimum (17.340003, benchmarks/plain_matrix.md), below the 22.174830
+    it reached with the sides loop's default barrier globalisation, and within the bounds;
+    the record keeps the objective scaling and the sides loop's options it ran with."""
     result = solve("double-pin", "turn-no-countersteer", profile="thesis-2025", reporter=QUIET)
     assert result.converged, result.outcome.status_message
     start = next(s for s in result.starts if s["converged"])
@@ -203,7 +204,8 @@ def test_the_thesis_double_pin_turns_without_counter_steer(data_path):
     steps = start["tightened_from"]["steps"]
     assert start["strategy"] == "tightened" and steps[-1]["step"] == "task"
     assert start["objective_scale"] == steps[-1]["objective_scale"] < 1e4
-    assert result.outcome.objective > 17.340003 + 1.0
+    assert steps[-1]["sides_options"] == {"adaptive_mu_globalization": "kkt-error"}
+    assert 17.340003 + 1.0 < result.outcome.objective < 22.0
     assert np.min(result["steer"]) >= -1e-8 and np.min(result["yaw"]) >= -1e-8
     assert result.outcome.max_constraint_violation < 1e-6
 

@@ -99,10 +99,12 @@ def iteration_limit(problem, hessian: str, warm: bool) -> int:
 
 def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
               warm: Attempt | None = None, hessian: str | None = None,
-              scale: float | None = None, limit: int | None = None) -> Attempt:
+              scale: float | None = None, limit: int | None = None,
+              sides_options=()) -> Attempt:
     """One IPOPT run of ``problem`` from ``guess`` with objective ``weights``, the problem's
     Hessian or ``hessian``, warm-started from ``warm`` if given; with the exact Hessian and
-    the reference's turn residual, the sides loop of such runs (``nohands.ocp.sides``).
+    the reference's turn residual, the sides loop of such runs (``nohands.ocp.sides``; its
+    passes with IPOPT's ``sides_options`` over its own).
     IPOPT's objective scaling is ``scale``, else ``warm``'s if it had its own, else the
     problem's (``objective_scale``); at most ``limit`` iterations if given (and within the
     run's), unless the user set IPOPT's ``max_iter``, else nohands' limit."""
@@ -115,7 +117,8 @@ def run_ipopt(problem, guess: np.ndarray, weights: dict[str, float],
         scale = warm.objective_scale
     if hessian == "exact" and applies(problem):
         return solve_sided(problem, guess, weights, partial(run_once, hessian=hessian,
-                                                            limit=limit, scale=scale), warm)
+                                                            limit=limit, scale=scale), warm,
+                           options=sides_options)
     return run_once(problem, guess, weights, warm, hessian, limit, scale)
 
 

@@ -18,8 +18,9 @@ is minimised on the relaxed task, with the effort at a falling fraction of its w
 of the bounds' range, a point inside them is found (the effort alone minimised under the
 task's bounds; if that does not converge, the least-violation point clipped into them) and
 the task solved from it, under the reference's turn residual with IPOPT's objective scaled
-to at most ``TASK_SCALED`` there: scaled as the problem scales (``1 / (1 - W)``) the
-no-counter-steer turns under ``thesis-2025`` stall even at their own optimum (docs/tasks.md,
+to at most ``TASK_SCALED`` there (scaled as the problem scales, ``1 / (1 - W)``, the
+no-counter-steer turns under ``thesis-2025`` stall even at their own optimum) and the sides
+loop's barrier update globalised by the KKT error (``TASK_SIDES_OPTIONS``; docs/tasks.md,
 "Infeasible tasks"). A larger excess left is where the continuation stops short: no point
 near the relaxed optimum meets the bounds (the least counter-steer of a one-joint rider's
 turn). Otherwise, and for the ramped family, the task is posed at fractions of the way, half
@@ -67,6 +68,13 @@ EXCESS_STAYS = 0.5  # an excess above FEASIBLE_GAP and above this share of the l
 # iterations again). Elsewhere the problem's own scaling: capped, the default Double-Pin
 # turn ends 21 % higher (0.0089569 against 0.0073816, 2026-12-25)
 TASK_SCALED = 1e3
+# ... and its sides loop's passes with IPOPT's adaptive barrier update globalised by the KKT
+# error, not by the default filter: measured (2026-12-25) on the four thesis-2025
+# no-counter-steer turns that reach this step, Double-Pin ends 2.5 % lower (21.618570
+# against 22.174830), Double-Combi and Triple-Pin 1.1e-4 and 2.4e-5 lower, Triple-Combi at
+# the same optimum (6.8e-10); throughout the sides loop instead (the free turns too),
+# Double-Combi's and Triple-Pin's no-counter-steer optima rose 0.24 % and 0.86 %
+TASK_SIDES_OPTIONS = (("adaptive_mu_globalization", "kkt-error"),)
 
 
 def tightened_bounds(task, bounds: dict[str, tuple[float, float]], relaxed_bounds: dict
@@ -161,8 +169,9 @@ class Continuation:
 def continue_task(family: Family, make_problem: Callable, guess: Callable, solve: Callable,
                   report: Callable[[str], None], task=None) -> Continuation:
     """Continue from ``family.easy`` to the task. ``make_problem(task)`` builds a problem,
-    ``guess(problem)`` its first free vector and ``solve(problem, free, scale=None)`` an
-    ``Attempt`` (``scale``: IPOPT's objective scaling, if not the problem's); ``report`` gets
+    ``guess(problem)`` its first free vector and ``solve(problem, free, scale=None,
+    sides_options=())`` an ``Attempt`` (``scale``: IPOPT's objective scaling, if not the
+    problem's; ``sides_options``: IPOPT's options over the sides loop's); ``report`` gets
     a line per step. Given the ``task`` of a ``tightened`` family, its least-violation step
     is tried first (exact backend)."""
     easy = make_problem(family.easy)
@@ -253,12 +262,13 @@ def least_violation(task, easy, optimum: np.ndarray, make_problem: Callable, sol
     if feasible:  # else the task from the least-violation point, clipped
         free = attempt.free
     weights = problem.default_weights
-    own, scale = problem.objective_scale(weights), None  # None: the problem's own
+    own, scale, options = problem.objective_scale(weights), None, ()  # the problem's own
     if sides_apply(problem):
         scale = min(own, TASK_SCALED / max(problem.objective(free, weights), 1e-300))
-    attempt = solve(problem, free, scale=scale)
+        options = TASK_SIDES_OPTIONS
+    attempt = solve(problem, free, scale=scale, sides_options=options)
     steps.append({**_record(1.0, "bounds", bounds, attempt), "step": "task",
-                  "objective_scale": scale})
+                  "objective_scale": scale, "sides_options": dict(options)})
     report(f"  tightened guess, the task from "
            f"{'that point' if feasible else 'the least-violation point'} "
            f"(objective scaled by {own if scale is None else scale:.3g}): "

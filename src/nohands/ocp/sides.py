@@ -76,16 +76,17 @@ def first_sides(problem, free: np.ndarray, margin: float = MARGIN) -> np.ndarray
 
 
 @contextlib.contextmanager
-def _posed(problem, beyond: np.ndarray):
+def _posed(problem, beyond: np.ndarray, options=()):
     """``problem`` with each node bounded to its side and the sided residual, inside the
-    block (its own NLP and residual again after it)."""
+    block (its own NLP and residual again after it); IPOPT's ``options`` over
+    ``SIDES_OPTIONS``."""
     path, nlp = problem.cost.path, problem.nlp
     k, (x_of, _) = path.s + path.r, path_columns(problem)
     lower, upper = (b.copy() for b in (nlp.lower_bound, nlp.upper_bound))
     lower[x_of] = np.where(beyond, np.maximum(lower[x_of], k), lower[x_of])
     upper[x_of] = np.where(beyond, upper[x_of], np.minimum(upper[x_of], k))
     problem.cost.use_path(SidedTurn(path.s, path.r, beyond))
-    problem.nlp = problem.bounded_nlp(lower, upper, SIDES_OPTIONS)
+    problem.nlp = problem.bounded_nlp(lower, upper, (*SIDES_OPTIONS, *options))
     try:
         yield
     finally:
@@ -94,9 +95,10 @@ def _posed(problem, beyond: np.ndarray):
 
 
 def solve_sided(problem, guess: np.ndarray, weights: dict[str, float], solve_once,
-                warm=None, beyond: np.ndarray | None = None):
+                warm=None, beyond: np.ndarray | None = None, options=()):
     """The sides loop from ``guess`` and its sides ``beyond`` (default ``first_sides``):
-    ``solve_once(problem, free, weights, warm)`` runs IPOPT once and gives an ``Attempt``.
+    ``solve_once(problem, free, weights, warm)`` runs IPOPT once and gives an ``Attempt``;
+    each pass with IPOPT's ``options`` over ``SIDES_OPTIONS``.
     The last pass' attempt with the passes' iterations and time summed, its objective the
     reference's own at the point, and ``sides`` its record: each pass' nodes beyond, status,
     iterations, time, objective with the sided residual and nodes moved; the last sides
@@ -109,7 +111,7 @@ def solve_sided(problem, guess: np.ndarray, weights: dict[str, float], solve_onc
         start = free.copy()
         start[x_of] = np.where(beyond, np.maximum(start[x_of], k), np.minimum(start[x_of], k))
         posed = beyond
-        with _posed(problem, posed):
+        with _posed(problem, posed, options):
             found = solve_once(problem, start, weights, warm)
             sided = problem.objective(found.free, weights)
         free, x, y = found.free, found.free[x_of], found.free[y_of]

@@ -367,8 +367,8 @@ class _Run:
             weights = self.spec.objective.weight_map
             found = continue_task(
                 family, self._make_problem, lambda problem: initial_guess(problem, "path"),
-                lambda problem, free, scale=None: run_ipopt(problem, free, weights,
-                                                            scale=scale),
+                lambda problem, free, scale=None, sides_options=(): run_ipopt(
+                    problem, free, weights, scale=scale, sides_options=sides_options),
                 self.reporter.stage, task if self.spec.solver.backend == "exact" else None)
             self._continued[strategy] = found
             self.timings[f"{strategy}_s"] = time.perf_counter() - mark
