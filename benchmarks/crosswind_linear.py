@@ -27,20 +27,14 @@ from __future__ import annotations
 import nohands  # noqa: F401 (first: its kernel pins hold only if set before numpy loads)
 
 # isort: split
-import argparse
-import json
 import platform
 from datetime import date
-from functools import partial
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from ncs_linear import MODELS, linearised, zero_order_hold
+from ncs_linear import linearised, model_script, zero_order_hold
 from scipy.optimize import linprog
-from script_io import fail, require_writable, table_beside
 
-HERE = Path(__file__).resolve().parent
 SPEED = 5.0  # m/s: the plain-command matrix's crosswind (18 km/h)
 ENDS = {"task": ("y", "yaw", "roll"), "rest": None}  # states zero at the end (None: all)
 WIDER_DEG = 60.0  # the rider's angles' bound in the ``angles 60 deg`` program (thesis-2025's
@@ -144,22 +138,5 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.error = partial(fail, "crosswind_linear")
-    parser.add_argument("--only", default="", help="run the models whose name has TEXT")
-    parser.add_argument("--results", type=Path, default=HERE / "crosswind_linear.jsonl")
-    args = parser.parse_args()
-    models = [m for m in MODELS if args.only in m]
-    if not models:
-        parser.error(f"--only {args.only!r} matches none of {', '.join(MODELS)}")
-    page = table_beside("crosswind_linear", args.results)
-    require_writable("crosswind_linear", args.results.parent)
-    rows = [row for model in models for row in model_rows(model)]
-    args.results.write_text("".join(json.dumps(row) + "\n" for row in rows))
-    page.write_text(table(rows))
-    print(page.read_text())
-
-
 if __name__ == "__main__":
-    main()
+    model_script("crosswind_linear", __doc__, model_rows, table)

@@ -233,17 +233,20 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.error = partial(fail, "ncs_linear")
+def model_script(script: str, doc: str, model_rows, table) -> None:
+    """A linear-evidence script's command line: ``--only TEXT`` (the models whose name has
+    it), ``--results FILE`` (benchmarks/SCRIPT.jsonl by default); ``model_rows(model)``'s
+    rows written there, ``table(rows)`` beside it (.md) and printed."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.error = partial(fail, script)
     parser.add_argument("--only", default="", help="run the models whose name has TEXT")
-    parser.add_argument("--results", type=Path, default=HERE / "ncs_linear.jsonl")
+    parser.add_argument("--results", type=Path, default=HERE / f"{script}.jsonl")
     args = parser.parse_args()
     models = [m for m in MODELS if args.only in m]
     if not models:
         parser.error(f"--only {args.only!r} matches none of {', '.join(MODELS)}")
-    page = table_beside("ncs_linear", args.results)
-    require_writable("ncs_linear", args.results.parent)
+    page = table_beside(script, args.results)
+    require_writable(script, args.results.parent)
     rows = [row for model in models for row in model_rows(model)]
     args.results.write_text("".join(json.dumps(row) + "\n" for row in rows))
     page.write_text(table(rows))
@@ -251,4 +254,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    model_script("ncs_linear", __doc__, model_rows, table)
